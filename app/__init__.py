@@ -1,0 +1,1 @@
+"""chamberlab service: the FastAPI application, its domains and the command line."""
