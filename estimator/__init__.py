@@ -5,15 +5,30 @@ science it implements is specified in METHOD.md; each numerical function
 cites the equation it computes.
 """
 
+from estimator.analysis import AnalysisParams, AnalysisResult, analyze
+from estimator.cycles import Hold, detect_holds
 from estimator.errors import AnalysisError, EstimatorError, GeometryError, RecordingError
+from estimator.geometry import Geometry
+from estimator.io import ColumnMapping, read_recording
 from estimator.recording import Recording
+from estimator.split import HoldSplit, split_hold
 from estimator.version import __version__
 
 __all__ = [
     "AnalysisError",
+    "AnalysisParams",
+    "AnalysisResult",
+    "ColumnMapping",
     "EstimatorError",
+    "Geometry",
     "GeometryError",
+    "Hold",
+    "HoldSplit",
     "Recording",
     "RecordingError",
     "__version__",
+    "analyze",
+    "detect_holds",
+    "read_recording",
+    "split_hold",
 ]

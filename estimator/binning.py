@@ -1,0 +1,48 @@
+"""Time-bin averaging: the one pass over the raw samples that later steps build on.
+
+Averaging into short bins (about 0.5 s) tames gauge noise and isolated spikes
+and makes every later step cost the same from 5 Hz to 1 kHz, while keeping
+far more time resolution than the ramps (~5 s) and holds (≥ 60 s) need. A bin
+holds a whole number of samples: bins of alternately two and three samples (5
+Hz into 0.5 s) would beat with the ~1 Hz pulse into a slow, creep-like ripple.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BIN_WIDTH_S = 0.5
+SPACING_SAMPLES = 1024  # enough to know the sample spacing
+
+
+def sample_spacing_s(t_s: np.ndarray) -> float:
+    """Median spacing of the first SPACING_SAMPLES samples."""
+    return float(np.median(np.diff(t_s[: SPACING_SAMPLES + 1]))) if t_s.size > 1 else 0.0
+
+
+def bin_width_s(t_s: np.ndarray) -> float:
+    """The whole number of sample spacings closest to BIN_WIDTH_S (at least one)."""
+    spacing = sample_spacing_s(t_s)
+    if spacing <= 0:
+        return BIN_WIDTH_S
+    return max(1, round(BIN_WIDTH_S / spacing)) * spacing
+
+
+def bin_means(
+    t_s: np.ndarray, width_s: float, *series: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Mean time and mean of each series in consecutive bins of ``width_s``; empty bins
+    (gaps in the recording) are left out. ``t_s`` must be sorted. Bin edges sit half a
+    sample before a sample time, so that rounding never moves a sample across an edge."""
+    if t_s.size == 0:
+        return t_s, [s[:0] for s in series]
+    first = t_s[0] - 0.5 * min(sample_spacing_s(t_s), width_s)
+    edges = first + width_s * np.arange(int((t_s[-1] - first) / width_s) + 1)
+    starts = np.searchsorted(t_s, edges)
+    starts = starts[np.append(True, np.diff(starts) > 0)]  # one start per occupied bin
+    counts = np.diff(np.append(starts, t_s.size))
+
+    def mean(values: np.ndarray) -> np.ndarray:
+        return np.add.reduceat(values, starts) / counts
+
+    return mean(t_s), [mean(s) for s in series]

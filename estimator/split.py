@@ -1,0 +1,263 @@
+"""Splitting a hold into its undrained drop and its drained creep (METHOD.md section 5).
+
+A robust straight line is fitted to C(t) over the later part of the hold, once
+the fast undrained transient has died out, and extrapolated back to the
+moment the plateau was reached: the pre-load baseline minus that intercept is
+the undrained drop ΔC_u, and −slope × hold duration is the drained change
+ΔC_d. Standard errors come from the sandwich of the robust fit under an
+autoregressive model of the residuals (regression.py), because pulse and
+gauge noise are correlated in time; ``split_holds`` pools that model over all
+holds of a recording, which makes the standard errors much steadier.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal.windows import tukey
+
+from estimator.binning import bin_means, bin_width_s
+from estimator.cycles import Hold
+from estimator.errors import AnalysisError
+from estimator.regression import NoiseModel, RobustFit, noise_model, robust_fit, robust_scale
+
+TRANSIENT_S = 20.0  # the undrained transient lasts a few seconds; skip at least this much
+TRANSIENT_FRACTION = 0.2  # ... or this share of a long hold
+RELEASE_MARGIN_S = 1.0  # stop the fit before the deflation ramp
+MIN_FIT_S = 20.0
+MIN_FIT_BINS = 10
+BASELINE_S = 15.0  # pre-load window, ending BASELINE_MARGIN_S before the ramp
+BASELINE_MARGIN_S = 1.0
+CORRELATION_S = 10.0  # residual correlation modelled this far apart (pulse, wander, breathing)
+TAPER = 0.5  # share of the creep fit window in cosine fade-in and fade-out
+CREEP_Z = 3.5  # |slope| / SE needed to call a slope creep (the SE itself is estimated)
+MIN_HOLD_S = 60.0
+NOISE_SAMPLES = 1024
+BASELINE_OUTLIER = 4.0  # robust scales from the median: beyond, a baseline point is a spike
+RESOLUTION_M = 1e-6  # below any strain gauge's resolution: never an outlier
+DRIFT_LIMIT_M_PER_S = 0.5e-3 / 60.0  # 0.5 mm/min
+MM_PER_MIN = 1e3 * 60.0
+
+
+@dataclass(frozen=True)
+class HoldSplit:
+    """The undrained/drained split of one hold; lengths in m, times in s.
+
+    ``delta_c_undrained_m`` = baseline − intercept (positive for a drop);
+    ``slope_m_per_s`` is negative while squeezing; ``delta_c_drained_m`` =
+    −slope × hold duration (positive for a further decrease); ``noise_m`` is the
+    robust scale of the raw samples about the creep line.
+    """
+
+    baseline_m: float
+    intercept_m: float
+    delta_c_undrained_m: float
+    slope_m_per_s: float
+    slope_se_m_per_s: float
+    delta_c_drained_m: float
+    creep_detected: bool
+    noise_m: float
+    fit_start_s: float
+    fit_end_s: float
+    flags: tuple[str, ...]
+    delta_c_undrained_se_m: float = 0.0
+
+    @property
+    def creep_z(self) -> float:
+        """slope / SE: how many standard errors the creep slope is from zero."""
+        if self.slope_se_m_per_s > 0:
+            return self.slope_m_per_s / self.slope_se_m_per_s
+        return -math.inf if self.slope_m_per_s < 0 else 0.0
+
+
+def split_hold(t_s: np.ndarray, circumference_m: np.ndarray, hold: Hold) -> HoldSplit:
+    """Split ``hold`` of the curve C(t) (METHOD.md section 5); AnalysisError when too little
+    of the hold remains after the transient or there is no baseline before inflation."""
+    prepared = _prepare(t_s, circumference_m, hold, bin_width_s(t_s))
+    return _finish(prepared, *_noise_models([prepared]))
+
+
+def split_holds(
+    t_s: np.ndarray, circumference_m: np.ndarray, holds: Sequence[Hold]
+) -> list[HoldSplit | AnalysisError]:
+    """Split every hold of one recording, with the noise model pooled over all of them (one
+    gauge, one noise process: far steadier standard errors than hold by hold). Each entry
+    is the split, or the AnalysisError that says why that hold cannot be split."""
+    prepared: list[_Prepared | AnalysisError] = []
+    width = bin_width_s(t_s)
+    for hold in holds:
+        try:
+            prepared.append(_prepare(t_s, circumference_m, hold, width))
+        except AnalysisError as error:
+            prepared.append(error)
+    models = _noise_models([p for p in prepared if isinstance(p, _Prepared)])
+    return [p if isinstance(p, AnalysisError) else _finish(p, *models) for p in prepared]
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """The fits of one hold, before the noise model gives them standard errors."""
+
+    hold: Hold
+    creep: RobustFit
+    baseline_m: float
+    baseline_points: int
+    drift: tuple[np.ndarray, np.ndarray] | None  # (t, C) before inflation
+    pause_end: tuple[np.ndarray, np.ndarray] | None  # (t, C) at the end of the pause
+    noise_m: float
+    fit_start_s: float
+    fit_end_s: float
+    lags: int
+
+
+def _prepare(t_s, circumference_m, hold: Hold, width: float) -> _Prepared:
+    name = f"cycle {hold.index + 1} ({hold.pressure_mmhg:.0f} mmHg)"
+    fit_start = hold.t_plateau_s + max(TRANSIENT_S, TRANSIENT_FRACTION * hold.hold_s)
+    fit_end = hold.t_release_s - (0.0 if hold.truncated else RELEASE_MARGIN_S)
+    if fit_end - fit_start < MIN_FIT_S:
+        raise AnalysisError(
+            f"{name}: the hold lasts {hold.hold_s:.0f} s after the plateau; at least "
+            f"{TRANSIENT_S + MIN_FIT_S + RELEASE_MARGIN_S:.0f} s are needed to fit the creep "
+            "after the undrained transient"
+        )
+    base_end = hold.t_inflate_s - BASELINE_MARGIN_S
+    lo, hi = np.searchsorted(t_s, [base_end - BASELINE_S, hold.t_end_s], side="right")
+    t_raw, c_raw = t_s[lo:hi], circumference_m[lo:hi]
+    t, (c,) = bin_means(t_raw, width, c_raw)
+
+    in_fit = (t >= fit_start) & (t <= fit_end)
+    if np.count_nonzero(in_fit) < MIN_FIT_BINS:
+        raise AnalysisError(f"{name}: too few samples between {fit_start:.0f} and {fit_end:.0f} s")
+    design = np.column_stack([np.ones(np.count_nonzero(in_fit)), t[in_fit] - hold.t_plateau_s])
+    creep = robust_fit(
+        design, c[in_fit], taper=tukey(design.shape[0], TAPER), min_scale=RESOLUTION_M
+    )
+    intercept, slope = creep.coefficients
+    # The raw noise scale, from at most NOISE_SAMPLES evenly spread samples of the window.
+    first, last = np.searchsorted(t_raw, [fit_start, fit_end])
+    raw = slice(first, last, max(1, (last - first) // NOISE_SAMPLES))
+    line = intercept + slope * (t_raw[raw] - hold.t_plateau_s)
+    baseline, points, drift = _baseline(t, c, t_raw, c_raw, hold, name)
+    return _Prepared(
+        hold=hold,
+        creep=creep,
+        baseline_m=baseline,
+        baseline_points=points,
+        drift=drift,
+        pause_end=_pause_end(t, c, hold),
+        noise_m=robust_scale(c_raw[raw] - line),
+        fit_start_s=fit_start,
+        fit_end_s=fit_end,
+        lags=math.ceil(CORRELATION_S / width),
+    )
+
+
+def _noise_models(prepared: Sequence[_Prepared]) -> tuple[NoiseModel, NoiseModel]:
+    """AR models of the creep fits' ψ(e) (for the sandwich) and of their residuals (for the
+    baseline), pooled over the holds."""
+    lags = max((p.lags for p in prepared), default=0)
+    return (
+        noise_model([p.creep.psi for p in prepared], lags),
+        noise_model([p.creep.kept_residuals for p in prepared], lags),
+    )
+
+
+def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> HoldSplit:
+    covariance = p.creep.covariance(psi_noise)
+    intercept, slope = (float(v) for v in p.creep.coefficients)
+    slope_se = math.sqrt(covariance[1, 1])
+    hold = p.hold
+    return HoldSplit(
+        baseline_m=p.baseline_m,
+        intercept_m=intercept,
+        delta_c_undrained_m=p.baseline_m - intercept,
+        slope_m_per_s=slope,
+        slope_se_m_per_s=slope_se,
+        delta_c_drained_m=-slope * hold.hold_s,
+        creep_detected=bool(-slope >= CREEP_Z * slope_se and -slope * hold.hold_s >= RESOLUTION_M),
+        noise_m=p.noise_m,
+        fit_start_s=p.fit_start_s,
+        fit_end_s=p.fit_end_s,
+        flags=_flags(
+            hold,
+            slope,
+            slope_se,
+            _trend(p.drift, residual_noise),
+            p.creep.rejected,
+            _trend(p.pause_end, residual_noise),
+        ),
+        delta_c_undrained_se_m=math.sqrt(
+            residual_noise.variance_of_mean(p.baseline_points) + covariance[0, 0]
+        ),
+    )
+
+
+def _trend(window, noise: NoiseModel) -> tuple[float, float] | None:
+    """(slope, SE) of the least-squares line through a short (t, C) window, or None."""
+    if window is None:
+        return None
+    t, c = window
+    centred = t - t.mean()
+    slope = float(centred @ (c - c.mean()) / (centred @ centred))
+    return slope, math.sqrt(noise.variance_of_slope(t))
+
+
+def _baseline(t, c, t_raw, c_raw, hold, name) -> tuple[float, int, tuple | None]:
+    """Pre-load level (robust to a spike), the number of averaged points it rests on, and
+    the window before inflation (for the drift). Without BASELINE_S of data before the
+    ramp (a simulated curve that starts loading at once), the samples up to the ramp start
+    serve."""
+    window = t <= hold.t_inflate_s - BASELINE_MARGIN_S
+    if np.count_nonzero(window) < 3:
+        early = t_raw <= hold.t_inflate_s
+        if not early.any():
+            raise AnalysisError(f"{name}: the recording has no samples before the inflation")
+        return float(np.median(c_raw[early])), 1, None
+    tb, cb = t[window], c[window]
+    # The mean of the points near the median: as efficient as the mean, as safe as the median.
+    centre = np.median(cb)
+    near = np.abs(cb - centre) <= max(BASELINE_OUTLIER * robust_scale(cb), RESOLUTION_M)
+    return float(np.mean(cb[near])), int(np.count_nonzero(near)), (tb, cb)
+
+
+def _pause_end(t, c, hold) -> tuple[np.ndarray, np.ndarray] | None:
+    """The last BASELINE_S of the deflated pause, when the pause is long enough."""
+    start = hold.t_end_s - BASELINE_MARGIN_S - BASELINE_S
+    if hold.truncated or start < hold.t_release_s + BASELINE_S:
+        return None
+    window = (t >= start) & (t <= hold.t_end_s - BASELINE_MARGIN_S)
+    if np.count_nonzero(window) < 3:
+        return None
+    return t[window], c[window]
+
+
+def _significant(trend, limit: float) -> bool:
+    return trend is not None and abs(trend[0]) > limit and abs(trend[0]) >= CREEP_Z * trend[1]
+
+
+def _flags(hold, slope, slope_se, drift, rejected, pause_end) -> tuple[str, ...]:
+    """Plain-language quality flags of one hold."""
+    flags = []
+    if hold.truncated:
+        flags.append(f"last cycle truncated: the recording ends {hold.hold_s:.0f} s into the hold")
+    elif hold.hold_s < MIN_HOLD_S:
+        flags.append(f"hold shorter than {MIN_HOLD_S:.0f} s ({hold.hold_s:.0f} s)")
+    if _significant(drift, DRIFT_LIMIT_M_PER_S):
+        flags.append(
+            f"drift before inflation exceeds 0.5 mm/min ({drift[0] * MM_PER_MIN:+.2f} mm/min)"
+        )
+    if _significant(pause_end, DRIFT_LIMIT_M_PER_S) and pause_end[0] > 0:
+        flags.append(
+            "recovery after release incomplete: the circumference still rises at "
+            f"{pause_end[0] * MM_PER_MIN:.2f} mm/min at the end of the pause"
+        )
+    if slope >= CREEP_Z * slope_se and slope * hold.hold_s >= RESOLUTION_M:
+        flags.append(
+            f"circumference rises during the hold ({slope * MM_PER_MIN:+.3f} mm/min): not creep"
+        )
+    if rejected:
+        flags.append(f"{rejected} outlying averaged points (motion artefacts?) left out of the fit")
+    return tuple(flags)

@@ -1,0 +1,63 @@
+"""The drained squeeze model: permeability k from the creep velocity (METHOD.md section 4).
+
+Axial Darcy flow out of the loaded length B through the drainage length b,
+with the outer surface moving inward at the uniform radial velocity v. SI
+units; the functions broadcast over numpy arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def radial_velocity(circumference_slope_m_per_s):
+    """v = dr_e/dt = (slope of C(t)) / (2π): negative while the limb is squeezed."""
+    return np.asarray(circumference_slope_m_per_s) / (2 * math.pi)
+
+
+def permeability_eq22(
+    velocity_m_per_s,
+    pressure_pa,
+    loaded_radius_m,
+    core_radius_m,
+    loaded_half_length_m,
+    drainage_length_m,
+    m,
+    viscosity_pa_s,
+):
+    """k = − η r_e v B (B + 2b) / (M P (r_e² − r_0²)) (METHOD.md eq. 22)."""
+    return -velocity_m_per_s / (
+        m
+        * pressure_pa
+        * _mobility_factor(
+            loaded_radius_m, core_radius_m, loaded_half_length_m, drainage_length_m, viscosity_pa_s
+        )
+    )
+
+
+def velocity_eq22(
+    permeability_m2,
+    pressure_pa,
+    loaded_radius_m,
+    core_radius_m,
+    loaded_half_length_m,
+    drainage_length_m,
+    m,
+    viscosity_pa_s,
+):
+    """The squeeze model run forwards: METHOD.md eq. 22 solved for v given k and M."""
+    return (
+        -permeability_m2
+        * m
+        * pressure_pa
+        * _mobility_factor(
+            loaded_radius_m, core_radius_m, loaded_half_length_m, drainage_length_m, viscosity_pa_s
+        )
+    )
+
+
+def _mobility_factor(r_e, r_0, B, b, viscosity_pa_s):
+    """(r_e² − r_0²) / (η r_e B (B + 2b)): eq. 22 is v = −k M P × this."""
+    return (r_e**2 - r_0**2) / (viscosity_pa_s * r_e * B * (B + 2 * b))

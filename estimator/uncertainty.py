@@ -1,0 +1,100 @@
+"""95 % intervals for μ and k: linear propagation of the noise, bounds over the rest.
+
+Deterministic by construction (no random draws). Two kinds of uncertainty
+are combined:
+
+* noise: the standard errors of ΔC_u and of the creep slope (the HAC
+  sandwich of the split) are propagated linearly through eq. 21 and eq. 22
+  (central differences for ΔC_u; k is linear in the slope) into one σ;
+* systematic: R_0 is known only to ±δ (a user input) and M only to its
+  calibration range. These are not random across repeats, so they enter as
+  bounds: the estimate and its σ are evaluated at R_0 − δ, R_0, R_0 + δ (and
+  at M_min, M, M_max for k), and the interval runs from the lowest
+  estimate − 1.96 σ to the highest estimate + 1.96 σ.
+
+R_0 + δ is capped at 90 % of the way from R_0 to the loaded radius r_e: a core
+reaching the loaded surface would make every modulus possible.
+
+The noise part rests on estimated standard errors: on synthetic recordings
+with pulse, white noise and correlated wander, the noise-only intervals
+contained the truth about 90 % of the time for 180-s holds (nominal 95 %),
+and about 80 % for 60-s holds sampled at 5 Hz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from estimator.geometry import Geometry
+from estimator.squeeze import permeability_eq22, radial_velocity
+from estimator.tube import loaded_radius, shear_modulus_eq21
+
+Z95 = 1.959964
+CORE_CAP = 0.9
+
+
+def core_radii(geometry: Geometry, r0_uncertainty_m: float, loaded_radius_m: float) -> np.ndarray:
+    """R_0 − δ, R_0, R_0 + δ, kept inside (0, r_e)."""
+    r0 = geometry.core_radius_m
+    high = r0 + min(r0_uncertainty_m, CORE_CAP * (loaded_radius_m - r0))
+    return np.array([max(r0 - r0_uncertainty_m, 1e-3 * r0), r0, high])
+
+
+def shear_modulus_interval(
+    pressure_pa: float,
+    geometry: Geometry,
+    delta_c_undrained_m: float,
+    delta_c_undrained_se_m: float,
+    r0_uncertainty_m: float,
+) -> tuple[float, float]:
+    """95 % interval of μ₂₁ (METHOD.md eq. 21) from the noise in ΔC_u and R_0 ± δ."""
+    R_e = geometry.outer_radius_m
+    r0 = core_radii(geometry, r0_uncertainty_m, float(loaded_radius(R_e, delta_c_undrained_m)))
+    step = max(delta_c_undrained_se_m, 1e-9 * delta_c_undrained_m)
+
+    def mu(dcu):
+        return shear_modulus_eq21(pressure_pa, R_e, r0, loaded_radius(R_e, dcu))
+
+    centre = mu(delta_c_undrained_m)
+    slope = (mu(delta_c_undrained_m + step) - mu(delta_c_undrained_m - step)) / (2 * step)
+    sigma = np.abs(slope) * delta_c_undrained_se_m
+    return float(np.min(centre - Z95 * sigma)), float(np.max(centre + Z95 * sigma))
+
+
+def permeability_interval(
+    pressure_pa: float,
+    geometry: Geometry,
+    delta_c_undrained_m: float,
+    delta_c_undrained_se_m: float,
+    slope_m_per_s: float,
+    slope_se_m_per_s: float,
+    r0_uncertainty_m: float,
+    m_values: tuple[float, float, float],
+    viscosity_pa_s: float,
+) -> tuple[float, float]:
+    """95 % interval of k (METHOD.md eq. 22) from the noise in slope and ΔC_u, R_0 ± δ and
+    the range of M; the lower end is never below zero."""
+    R_e = geometry.outer_radius_m
+    r0 = core_radii(geometry, r0_uncertainty_m, float(loaded_radius(R_e, delta_c_undrained_m)))
+    r0, m = np.meshgrid(r0, np.asarray(m_values, dtype=float))
+    step = max(delta_c_undrained_se_m, 1e-9 * delta_c_undrained_m)
+
+    def k(dcu, slope):
+        return permeability_eq22(
+            radial_velocity(slope),
+            pressure_pa,
+            loaded_radius(R_e, dcu),
+            r0,
+            geometry.loaded_half_length_m,
+            geometry.drainage_length_m,
+            m,
+            viscosity_pa_s,
+        )
+
+    centre = k(delta_c_undrained_m, slope_m_per_s)
+    by_dcu = (
+        k(delta_c_undrained_m + step, slope_m_per_s) - k(delta_c_undrained_m - step, slope_m_per_s)
+    ) / (2 * step)
+    by_slope = centre / slope_m_per_s  # k is linear in the slope
+    sigma = np.hypot(by_dcu * delta_c_undrained_se_m, by_slope * slope_se_m_per_s)
+    return max(0.0, float(np.min(centre - Z95 * sigma))), float(np.max(centre + Z95 * sigma))

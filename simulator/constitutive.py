@@ -1,0 +1,177 @@
+"""Pointwise constitutive and kinematic quantities of the two formulations.
+
+Every array carries its tensor indices first and the quadrature layout
+(elements, points) last, as scikit-fem's fields do. ``H`` is the 3 × 3
+axisymmetric displacement gradient in (R, Z, Θ): its R–Z block is the
+in-plane gradient and H_ΘΘ = u_R / R.
+
+Both formulations present the same interface, so that assembly, Newton and
+time stepping do not know which one they drive. ``kinematics(H)`` computes
+what the other functions share (F, F⁻¹, J) once per evaluation; then
+
+* ``stress(k, mu, lam)``: effective first Piola–Kirchhoff stress and
+  ``stress_tangent``: its derivative ∂P'/∂F;
+* ``volume(k)``: J − 1 and ``cofactor(k)``: ∂J/∂F = J F⁻ᵀ (the Biot
+  coupling: total stress P' − p J F⁻ᵀ, and the pressure-load area map
+  da n = J F⁻ᵀ N dA) with ``cofactor_tangent``;
+* ``mobility(k)``: the pulled-back Darcy tensor J C⁻¹ (to be scaled by k/η)
+  and ``mobility_tangent(k, g)``: ∂(q · J C⁻¹ g)/∂F as a linear map of q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from skfem.helpers import det, inv
+
+
+def _identity_like(H: np.ndarray) -> np.ndarray:
+    return np.broadcast_to(np.eye(3).reshape(3, 3, *([1] * (H.ndim - 2))), H.shape)
+
+
+def _delta4(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """δ_ik δ_JL and δ_iL δ_Jk as (3, 3, 3, 3) arrays broadcastable against H's layout."""
+    eye = np.eye(3)
+    tail = [1] * (H.ndim - 2)
+    ikjl = np.einsum("ik,jl->ijkl", eye, eye).reshape(3, 3, 3, 3, *tail)
+    iljk = np.einsum("il,jk->ijkl", eye, eye).reshape(3, 3, 3, 3, *tail)
+    return ikjl, iljk
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """H and, for finite strain, F = I + H, F⁻¹, F⁻ᵀ and J at the quadrature points."""
+
+    H: np.ndarray
+    F: np.ndarray | None = None
+    F_inv: np.ndarray | None = None
+    J: np.ndarray | None = None
+
+    @property
+    def f_it(self) -> np.ndarray:
+        return np.swapaxes(self.F_inv, 0, 1)
+
+
+def _outer(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A_iJ B_kL."""
+    return np.einsum("ij...,kl...->ijkl...", A, B)
+
+
+def _crossed(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A_kJ B_iL."""
+    return np.einsum("kj...,il...->ijkl...", A, B)
+
+
+class FiniteStrain:
+    """Total-Lagrangian finite-deformation poroelasticity (METHOD.md section 6).
+
+    Compressible neo-Hookean skeleton Ψ = μ/2 (I₁ − 3) − μ ln J + λ/2 (ln J)²,
+    incompressible constituents (Biot coefficient 1), Darcy flow pulled back to
+    the reference configuration, and the chamber pressure as a follower load.
+    """
+
+    name = "finite"
+
+    @staticmethod
+    def kinematics(H: np.ndarray) -> Kinematics:
+        F = H + _identity_like(H)
+        return Kinematics(H=H, F=F, F_inv=inv(F), J=det(F))
+
+    @staticmethod
+    def stress(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """P' = μ (F − F⁻ᵀ) + λ ln J F⁻ᵀ."""
+        return mu * (k.F - k.f_it) + lam * np.log(k.J) * k.f_it
+
+    @staticmethod
+    def stress_tangent(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """∂P'_iJ/∂F_kL = μ δ_ik δ_JL + λ F⁻ᵀ_iJ F⁻ᵀ_kL + (μ − λ ln J) F⁻ᵀ_kJ F⁻ᵀ_iL."""
+        ikjl, _ = _delta4(k.H)
+        F_it = k.f_it
+        return (
+            mu * ikjl + lam * _outer(F_it, F_it) + (mu - lam * np.log(k.J)) * _crossed(F_it, F_it)
+        )
+
+    @staticmethod
+    def volume(k: Kinematics) -> np.ndarray:
+        """J − 1."""
+        return k.J - 1.0
+
+    @staticmethod
+    def cofactor(k: Kinematics) -> np.ndarray:
+        """J F⁻ᵀ."""
+        return k.J * k.f_it
+
+    @staticmethod
+    def cofactor_tangent(k: Kinematics) -> np.ndarray:
+        """∂(J F⁻ᵀ)_iJ/∂F_kL = J (F⁻ᵀ_iJ F⁻ᵀ_kL − F⁻ᵀ_kJ F⁻ᵀ_iL)."""
+        F_it = k.f_it
+        return k.J * (_outer(F_it, F_it) - _crossed(F_it, F_it))
+
+    @staticmethod
+    def mobility(k: Kinematics) -> np.ndarray:
+        """J C⁻¹ = J F⁻¹ F⁻ᵀ."""
+        return k.J * np.einsum("ik...,jk...->ij...", k.F_inv, k.F_inv)
+
+    @staticmethod
+    def mobility_tangent(k: Kinematics, g: np.ndarray) -> np.ndarray:
+        """T_m,iL with ∂(q · J C⁻¹ g)/∂F_iL = q_m T_m,iL.
+
+        T_m,iL = J [F⁻ᵀ_iL (C⁻¹g)_m − F⁻ᵀ_im (C⁻¹g)_L − (F⁻ᵀg)_i C⁻¹_Lm].
+        """
+        F_it = k.f_it
+        c_inv = np.einsum("ik...,jk...->ij...", k.F_inv, k.F_inv)
+        c_inv_g = np.einsum("ij...,j...->i...", c_inv, g)
+        f_it_g = np.einsum("ij...,j...->i...", F_it, g)
+        return k.J * (
+            np.einsum("il...,m...->mil...", F_it, c_inv_g)
+            - np.einsum("im...,l...->mil...", F_it, c_inv_g)
+            - np.einsum("i...,lm...->mil...", f_it_g, c_inv)
+        )
+
+
+class SmallStrain:
+    """Small-strain Biot poroelasticity with a dead pressure load (METHOD.md section 6)."""
+
+    name = "linear"
+
+    @staticmethod
+    def kinematics(H: np.ndarray) -> Kinematics:
+        return Kinematics(H=H)
+
+    @staticmethod
+    def stress(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """σ' = λ tr ε I + 2 μ ε, ε = sym H."""
+        eps = 0.5 * (k.H + np.swapaxes(k.H, 0, 1))
+        return lam * np.trace(k.H) * _identity_like(k.H) + 2.0 * mu * eps
+
+    @staticmethod
+    def stress_tangent(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """λ δ_iJ δ_kL + μ (δ_ik δ_JL + δ_iL δ_Jk)."""
+        ikjl, iljk = _delta4(k.H)
+        ijkl = np.einsum("ij,kl->ijkl", np.eye(3), np.eye(3)).reshape(ikjl.shape)
+        return lam * ijkl + mu * (ikjl + iljk)
+
+    @staticmethod
+    def volume(k: Kinematics) -> np.ndarray:
+        """tr ε."""
+        return np.trace(k.H)
+
+    @staticmethod
+    def cofactor(k: Kinematics) -> np.ndarray:
+        return np.array(_identity_like(k.H))
+
+    @staticmethod
+    def cofactor_tangent(k: Kinematics) -> np.ndarray:
+        return np.zeros((3, 3, *k.H.shape))
+
+    @staticmethod
+    def mobility(k: Kinematics) -> np.ndarray:
+        return np.array(_identity_like(k.H))
+
+    @staticmethod
+    def mobility_tangent(k: Kinematics, g: np.ndarray) -> np.ndarray:
+        return np.zeros((3, *k.H.shape))
+
+
+FORMULATIONS = {"finite": FiniteStrain, "linear": SmallStrain}

@@ -1,0 +1,146 @@
+"""Vectorised residual and tangent of the poroelastic section over scikit-fem's basis data.
+
+Unknowns x = [u (P2, scikit-fem's vector numbering), p (P1)]. With the test
+functions (δu, δp), quadrature weight R dA (axisymmetric), and formulation
+quantities from ``simulator.constitutive`` (METHOD.md section 6):
+
+    r_u = ∫ (P'(F) − p J F⁻ᵀ) : Grad δu  R dA  +  P(t) ∫_loaded J F⁻ᵀ N · δu  R ds
+    r_p = −∫ (J − J_n) δp R dA  −  Δt ∫ (k/η) Grad δp · J C⁻¹ Grad p  R dA
+
+(the mass balance J̇ + Div Q = 0, Q = −(k/η) J C⁻¹ Grad p, by backward Euler
+and multiplied by −Δt, which makes the undrained coupling symmetric). The
+tangent is the exact derivative of the residual.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from simulator.pattern import SparsityPattern
+from simulator.spaces import Spaces, pairs, pairs2, pairs_inner
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    residual_full: np.ndarray
+    residual: np.ndarray
+    tangent: sp.csr_matrix | None
+
+
+def _block_entries(rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of every entry of element blocks laid out as (element, a, b)."""
+    n_a, n_b = rows.shape[0], cols.shape[0]
+    r = np.broadcast_to(rows.T[:, :, None], (rows.shape[1], n_a, n_b))
+    c = np.broadcast_to(cols.T[:, None, :], (cols.shape[1], n_a, n_b))
+    return r.ravel(), c.ravel()
+
+
+class PoroelasticKernel:
+    """Residual and tangent assembly of one formulation on one set of spaces."""
+
+    def __init__(self, spaces: Spaces, formulation: type):
+        self.spaces = spaces
+        self.formulation = formulation
+        c, f = spaces.cells, spaces.facets
+        blocks = [
+            _block_entries(c.u_dofs, c.u_dofs),
+            _block_entries(c.u_dofs, c.p_dofs),
+            _block_entries(c.p_dofs, c.u_dofs),
+            _block_entries(c.p_dofs, c.p_dofs),
+            _block_entries(f.u_dofs, f.u_dofs),
+        ]
+        rows = np.concatenate([b[0] for b in blocks])
+        cols = np.concatenate([b[1] for b in blocks])
+        self.pattern = SparsityPattern(rows, cols, spaces.reduced, spaces.n_free)
+
+    def cell_gradient(self, x: np.ndarray) -> np.ndarray:
+        """H at the cell quadrature points."""
+        c = self.spaces.cells
+        return _gradient(c.grad_u_matrix, x[c.u_dofs])
+
+    def volume(self, x: np.ndarray) -> np.ndarray:
+        """J − 1 (linear: tr ε) at the cell quadrature points."""
+        fm = self.formulation
+        return fm.volume(fm.kinematics(self.cell_gradient(x)))
+
+    def evaluate(
+        self, x: np.ndarray, volume_prev: np.ndarray, pressure_pa: float, dt: float, tangent: bool
+    ) -> Evaluation:
+        """Residual (and tangent) at full unknowns ``x``; ``volume_prev`` = J_n − 1."""
+        fm, c, fa, n_full = (
+            self.formulation,
+            self.spaces.cells,
+            self.spaces.facets,
+            self.spaces.n_full,
+        )
+        k = fm.kinematics(self.cell_gradient(x))
+        pe = x[c.p_dofs]
+        p = np.einsum("aEQ,aE->EQ", c.phi_p, pe) * (c.tissue_weight > 0)
+        g = np.einsum("aiEQ,aE->iEQ", c.grad_p, pe)
+        G = fm.cofactor(k)
+        mobility = fm.mobility(k)
+        tw, kw = c.tissue_weight, c.tissue_weight * c.mobility
+        total_stress = pairs(fm.stress(k, c.mu, c.lam) - p * G) * c.weight
+        r_u = np.einsum("aiEQ,iEQ->aE", c.grad_u5, total_stress)
+        flux = np.einsum("ijEQ,jEQ->iEQ", mobility, g) * (dt * kw)
+        r_p = -np.einsum("aEQ,EQ->aE", c.phi_p, (fm.volume(k) - volume_prev) * tw) - np.einsum(
+            "aiEQ,iEQ->aE", c.grad_p, flux
+        )
+        kf = fm.kinematics(_gradient(fa.grad_u_matrix, x[fa.u_dofs]))
+        load = np.einsum("ijFQ,jFQ->iFQ", fm.cofactor(kf), fa.normal) * (pressure_pa * fa.weight)
+        r_f = np.einsum("aiFQ,iFQ->aF", fa.phi_u, load)
+        r_full = (
+            np.bincount(c.u_dofs.ravel(), r_u.ravel(), n_full)
+            + np.bincount(c.p_dofs.ravel(), r_p.ravel(), n_full)
+            + np.bincount(fa.u_dofs.ravel(), r_f.ravel(), n_full)
+        )
+        matrix = None
+        if tangent:
+            matrix = self._tangent(k, kf, p, g, G, mobility, pressure_pa, dt)
+        return Evaluation(r_full, self.spaces.restrict(r_full), matrix)
+
+    def _tangent(self, k, kf, p, g, G, mobility, pressure_pa, dt) -> sp.csr_matrix:
+        fm, c, fa = self.formulation, self.spaces.cells, self.spaces.facets
+        tw, kw = c.tissue_weight, c.tissue_weight * c.mobility
+        A = pairs2(fm.stress_tangent(k, c.mu, c.lam) - p * fm.cofactor_tangent(k)) * c.weight
+        G5 = pairs(G)
+        k_uu = _contract(c.grad_u5, _apply(A, c.grad_u5))
+        k_up = -_contract(c.grad_u5 * (G5 * tw), c.phi_p[:, None])
+        k_pu = -_contract(
+            c.phi_p[:, None] * (G5 * tw)
+            + (dt * kw) * _apply_t(c.grad_p, pairs_inner(fm.mobility_tangent(k, g))),
+            c.grad_u5,
+        )
+        k_pp = -_contract(c.grad_p, _apply(mobility * (dt * kw), c.grad_p))
+        dGN = np.einsum("ijklFQ,jFQ->iklFQ", fm.cofactor_tangent(kf), fa.normal)
+        k_f = _contract(fa.phi_u, _apply(pairs_inner(dGN) * (pressure_pa * fa.weight), fa.grad_u5))
+        values = np.concatenate([m.ravel() for m in (k_uu, k_up, k_pu, k_pp, k_f)])
+        return self.pattern.assemble(values)
+
+
+def _gradient(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """H (3, 3, E, Q) from the (E, 9 Q, 12) gradient matrix and element values (12, E)."""
+    n_e = matrix.shape[0]
+    return (matrix @ values.T[:, :, None]).reshape(n_e, 3, 3, -1).transpose(1, 2, 0, 3)
+
+
+def _apply(A: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """A_ij φ_b,j for every basis function b: (b, i, E, Q)."""
+    return np.einsum("ijEQ,bjEQ->biEQ", A, phi)
+
+
+def _apply_t(phi: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """φ_a,m A_mj for every basis function a: (a, j, E, Q)."""
+    return np.einsum("amEQ,mjEQ->ajEQ", phi, A)
+
+
+def _contract(test: np.ndarray, trial: np.ndarray) -> np.ndarray:
+    """Element matrices Σ_Q test_a,i trial_b,i: (E, a, b), as one batched matrix product."""
+    n_a, n_i, n_e, n_q = test.shape
+    trial = np.broadcast_to(trial, (trial.shape[0], n_i, n_e, n_q))
+    left = test.transpose(2, 0, 1, 3).reshape(n_e, n_a, n_i * n_q)
+    right = trial.transpose(2, 1, 3, 0).reshape(n_e, n_i * n_q, trial.shape[0])
+    return left @ right

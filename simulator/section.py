@@ -1,0 +1,116 @@
+"""The discretised axisymmetric (R, Z) section and its boundary conditions (METHOD.md section 6).
+
+A section is everything the formulations need to know about a problem: the
+triangle mesh in reference coordinates, the material of each triangle, which
+boundary facets carry the chamber pressure, and which are held radially,
+axially, drained or tied to a common axial displacement.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from skfem import MeshTri
+
+from simulator.errors import SimulatorError
+from simulator.materials import Skin, Tissue, lame_parameters
+
+MESH_LEVELS = {"coarse": 0.5, "default": 1.0, "fine": 2.0}
+
+# Element counts of the default mesh: tissue layer radially, skin radially,
+# loaded length axially, unloaded drainage length axially.
+_DEFAULT_DIVISIONS = (8, 1, 24, 8)
+
+
+@dataclass(frozen=True)
+class Section:
+    """A meshed axisymmetric section; every facet array holds mesh facet indices."""
+
+    mesh: MeshTri
+    shear_modulus_pa: np.ndarray
+    lame_pa: np.ndarray
+    mobility: np.ndarray
+    is_tissue: np.ndarray
+    loaded_facets: np.ndarray
+    radial_fixed_facets: np.ndarray
+    axial_fixed_facets: np.ndarray
+    drained_facets: np.ndarray
+    axial_tie_facets: np.ndarray
+    control_point_m: tuple[float, float]
+
+
+def boundary_facets(mesh: MeshTri, test: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Boundary facets whose midpoint (R, Z) satisfies ``test``."""
+    midpoints = mesh.p[:, mesh.facets].mean(axis=1)
+    return np.intersect1d(np.flatnonzero(test(midpoints)), mesh.boundary_facets())
+
+
+def element_materials(
+    mesh: MeshTri, is_tissue: np.ndarray, tissue: Tissue, skin: Skin | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-triangle shear modulus, Lamé λ and Darcy mobility (zero in the skin)."""
+    mu_t, lam_t = lame_parameters(tissue.youngs_modulus_pa, tissue.poisson_ratio)
+    mu_s, lam_s = lame_parameters(skin.youngs_modulus_pa, skin.poisson_ratio) if skin else (0, 0)
+    mu = np.where(is_tissue, mu_t, mu_s)
+    lam = np.where(is_tissue, lam_t, lam_s)
+    mobility = np.where(is_tissue, tissue.mobility_m2_per_pa_s, 0.0)
+    return mu, lam, mobility
+
+
+def _nodes(start: float, stop: float, divisions: int) -> np.ndarray:
+    return np.linspace(start, stop, max(int(divisions), 1) + 1)
+
+
+def chamber_section(
+    *,
+    outer_radius_m: float,
+    core_radius_m: float,
+    loaded_half_length_m: float,
+    drainage_length_m: float,
+    tissue: Tissue,
+    skin: Skin | None,
+    mesh: str = "default",
+) -> Section:
+    """The limb section of the chamber test (METHOD.md section 6).
+
+    Core R = R_0: radial displacement zero, sliding free, no flow. Z = 0: no
+    axial displacement, no flow. Z = L = B + b: drained. Outer surface R = R_e:
+    chamber pressure over Z ≤ B, no flow through the skin. The control point
+    is the outer surface at Z = B/2.
+    """
+    if mesh not in MESH_LEVELS:
+        raise SimulatorError(f"mesh must be one of {sorted(MESH_LEVELS)}, got {mesh!r}")
+    R_e, R_0, B = outer_radius_m, core_radius_m, loaded_half_length_m
+    L = B + drainage_length_m
+    skin_m = skin.thickness_m if skin else 0.0
+    if not R_e - R_0 > skin_m:
+        raise SimulatorError(
+            f"the skin ({skin_m * 1e3:g} mm) must be thinner than the tissue layer "
+            f"R_e − R_0 = {(R_e - R_0) * 1e3:g} mm"
+        )
+    scale = MESH_LEVELS[mesh]
+    n_tissue, n_skin, n_loaded, n_free = (round(n * scale) for n in _DEFAULT_DIVISIONS)
+    n_loaded += n_loaded % 2  # keeps a mesh node at the control point Z = B/2
+    r = _nodes(R_0, R_e - skin_m, n_tissue)
+    if skin:
+        r = np.concatenate([r, _nodes(R_e - skin_m, R_e, n_skin)[1:]])
+    z = np.concatenate([_nodes(0.0, B, n_loaded), _nodes(B, L, n_free)[1:]])
+    m = MeshTri.init_tensor(r, z)
+    tol = 1e-9 * R_e
+    is_tissue = m.p[0, m.t].mean(axis=0) < R_e - skin_m
+    mu, lam, mobility = element_materials(m, is_tissue, tissue, skin)
+    return Section(
+        mesh=m,
+        shear_modulus_pa=mu,
+        lame_pa=lam,
+        mobility=mobility,
+        is_tissue=is_tissue,
+        loaded_facets=boundary_facets(m, lambda x: (x[0] > R_e - tol) & (x[1] < B)),
+        radial_fixed_facets=boundary_facets(m, lambda x: x[0] < R_0 + tol),
+        axial_fixed_facets=boundary_facets(m, lambda x: x[1] < tol),
+        drained_facets=boundary_facets(m, lambda x: x[1] > L - tol),
+        axial_tie_facets=np.zeros(0, dtype=np.int64),
+        control_point_m=(R_e, B / 2.0),
+    )

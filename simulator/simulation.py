@@ -1,0 +1,202 @@
+"""Simulating a chamber test: the public entry point of the simulator (METHOD.md section 6)."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from estimator.cycles import Hold
+from estimator.geometry import Geometry
+from estimator.recording import Recording
+from estimator.split import HoldSplit
+from estimator.units import M_PER_MM, PA_PER_MMHG
+from simulator.constitutive import FORMULATIONS
+from simulator.curve import circumference_m, resample, simulated_recording, split_holds
+from simulator.errors import SimulatorError
+from simulator.materials import Skin, Tissue
+from simulator.newton import SolverStats
+from simulator.protocol import Protocol, TimeSteps
+from simulator.section import chamber_section
+from simulator.spaces import Spaces, build_spaces
+from simulator.stepping import TimeStepper
+from simulator.version import __version__
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a simulation depends on."""
+
+    geometry: Geometry
+    tissue: Tissue = field(default_factory=Tissue)
+    skin: Skin | None = field(default_factory=Skin)
+    protocol: Protocol = field(default_factory=Protocol.standard)
+    model: str = "finite"
+    mesh: str = "default"
+    time_steps: TimeSteps = field(default_factory=TimeSteps)
+    field_times_s: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.model not in FORMULATIONS:
+            raise SimulatorError(f"model must be one of {sorted(FORMULATIONS)}, got {self.model!r}")
+
+
+@dataclass(frozen=True)
+class FieldSnapshot:
+    """Displacement and pore pressure at the mesh vertices (reference coordinates) at one time;
+    ``triangles`` (3, n) index the vertices, for plotting."""
+
+    t_s: float
+    r_m: np.ndarray
+    z_m: np.ndarray
+    triangles: np.ndarray
+    u_r_m: np.ndarray
+    u_z_m: np.ndarray
+    pore_pressure_pa: np.ndarray
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """One hold of the simulated curve, split as the estimator splits a measured one."""
+
+    hold: Hold
+    split: HoldSplit
+
+    @property
+    def u_eu_m(self) -> float:
+        """Undrained inward displacement from the pre-load baseline: ΔC_u / 2π."""
+        return self.split.delta_c_undrained_m / (2.0 * math.pi)
+
+    @property
+    def u_ed_m(self) -> float:
+        """Drained inward displacement over the hold: ΔC_d / 2π."""
+        return self.split.delta_c_drained_m / (2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    scenario: Scenario
+    triangles: int
+    dofs: int
+    steps: int
+    stats: SolverStats
+    wall_s: float
+    t_s: np.ndarray  # step times
+    u_r_m: np.ndarray  # radial displacement of the control point (negative inward)
+    tissue_volume_change_m3: np.ndarray  # ∫(J − 1) dV over the tissue
+    outflow_m3: np.ndarray  # cumulative outflow through Z = L
+    recording: Recording  # the curve sampled uniformly, with the pressure channel
+    cycles: list[CycleResult]
+    fields: list[FieldSnapshot]
+    min_tissue_j: float
+    warnings: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        """The public JSON contract of ``chamberlab simulate --json``."""
+        return {
+            "simulator_version": __version__,
+            "model": self.scenario.model,
+            "mesh": {"triangles": self.triangles, "dofs": self.dofs},
+            "steps": self.steps,
+            "newton_iterations": self.stats.newton_iterations,
+            "wall_s": self.wall_s,
+            "cycles": [
+                {
+                    "pressure_mmhg": c.hold.pressure_pa / PA_PER_MMHG,
+                    "u_eu_mm": c.u_eu_m / M_PER_MM,
+                    "u_ed_mm": c.u_ed_m / M_PER_MM,
+                    "creep_detected": c.split.creep_detected,
+                }
+                for c in self.cycles
+            ],
+            "series": {
+                "t_s": self.t_s.tolist(),
+                "u_r_mm": (self.u_r_m / M_PER_MM).tolist(),
+                "circumference_change_mm": (2.0 * math.pi * self.u_r_m / M_PER_MM).tolist(),
+            },
+            "min_tissue_j": self.min_tissue_j,
+            "warnings": list(self.warnings),
+        }
+
+
+def _snapshot(spaces: Spaces, t: float, x: np.ndarray) -> FieldSnapshot:
+    mesh, n_u = spaces.section.mesh, spaces.u_basis.N
+    vertex_dofs = spaces.u_basis.nodal_dofs
+    return FieldSnapshot(
+        t_s=t,
+        r_m=mesh.p[0].copy(),
+        z_m=mesh.p[1].copy(),
+        triangles=mesh.t.copy(),
+        u_r_m=x[vertex_dofs[0]],
+        u_z_m=x[vertex_dofs[1]],
+        pore_pressure_pa=x[n_u + spaces.p_basis.nodal_dofs[0]],
+    )
+
+
+def _warnings(min_j: float, tissue: Tissue) -> tuple[str, ...]:
+    if min_j > 1.0 - tissue.porosity:
+        return ()
+    return (
+        f"the tissue is locally compacted to J = {min_j:.3f}, below its solid fraction "
+        f"1 − porosity = {1.0 - tissue.porosity:.3f} (near the loaded edge, where the "
+        "continuum model is least faithful)",
+    )
+
+
+def simulate(
+    scenario: Scenario, *, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Simulate the chamber test of ``scenario`` and split each hold of the control-point curve
+    as the estimator would; SimulatorError when the solve fails, AnalysisError when a hold is
+    too short to split."""
+    start = time.perf_counter()
+    g = scenario.geometry
+    section = chamber_section(
+        outer_radius_m=g.outer_radius_m,
+        core_radius_m=g.core_radius_m,
+        loaded_half_length_m=g.loaded_half_length_m,
+        drainage_length_m=g.drainage_length_m,
+        tissue=scenario.tissue,
+        skin=scenario.skin,
+        mesh=scenario.mesh,
+    )
+    spaces = build_spaces(section)
+    protocol = scenario.protocol
+    times = np.union1d(protocol.step_times(scenario.time_steps), scenario.field_times_s)
+    stepper = TimeStepper(spaces, FORMULATIONS[scenario.model])
+    history = stepper.run(
+        times,
+        lambda t: float(protocol.pressure_pa(t)),
+        field_times_s=scenario.field_times_s,
+        progress=progress,
+    )
+    t_s, u_r = np.array(history.t_s), np.array(history.control_u_r_m)
+    t_rec, u_rec = resample(t_s, u_r)
+    recording = simulated_recording(
+        t_rec,
+        circumference_m(g.outer_radius_m, u_rec),
+        protocol.pressure_pa(t_rec),
+        source=f"chamberlab simulator {__version__} ({scenario.model} model)",
+    )
+    holds = protocol.holds()
+    cycles = [CycleResult(h, s) for h, s in zip(holds, split_holds(recording, holds), strict=True)]
+    return SimulationResult(
+        scenario=scenario,
+        triangles=int(section.mesh.t.shape[1]),
+        dofs=spaces.n_free,
+        steps=history.steps,
+        stats=stepper.stats,
+        wall_s=time.perf_counter() - start,
+        t_s=t_s,
+        u_r_m=u_r,
+        tissue_volume_change_m3=2.0 * math.pi * np.array(history.tissue_volume_change_m3),
+        outflow_m3=2.0 * math.pi * np.array(history.outflow_m3),
+        recording=recording,
+        cycles=cycles,
+        fields=[_snapshot(spaces, t, x) for t, x in sorted(history.fields.items())],
+        min_tissue_j=history.min_tissue_j,
+        warnings=_warnings(history.min_tissue_j, scenario.tissue),
+    )

@@ -1,0 +1,131 @@
+"""Backward-Euler time stepping of a section under a pressure history.
+
+Each step solves the nonlinear system with Newton from a predictor (the
+previous solution, extrapolated while the load rate is unchanged). A step
+whose Newton iteration fails is cut in half, up to a few times.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from estimator.units import PA_PER_MMHG
+from simulator.errors import SimulatorError
+from simulator.kernel import PoroelasticKernel
+from simulator.newton import NewtonSolver, NotConvergedError, SolverStats, Tolerances
+from simulator.spaces import Spaces
+
+MAX_STEP_CUTS = 4
+
+
+@dataclass
+class History:
+    """What is kept of every accepted step (per radian where a volume)."""
+
+    t_s: list[float] = field(default_factory=list)
+    control_u_r_m: list[float] = field(default_factory=list)
+    tissue_volume_change_m3: list[float] = field(default_factory=list)
+    outflow_m3: list[float] = field(default_factory=list)
+    fields: dict[float, np.ndarray] = field(default_factory=dict)
+    steps: int = 0
+    min_tissue_j: float = 1.0
+
+
+def tolerances(spaces: Spaces) -> Tolerances:
+    """Residual floors: 1e-7 of a 1-mmHg load on the section's outer surface, and 1e-10 of
+    the tissue volume."""
+    mesh = spaces.section.mesh
+    extent = mesh.p.max(axis=1) - mesh.p.min(axis=1)
+    force = PA_PER_MMHG * mesh.p[0].max() * extent[1]
+    volume = float(spaces.cells.tissue_weight.sum())
+    n_force = int(np.count_nonzero(np.unique(spaces.reduced[: spaces.u_basis.N]) >= 0))
+    return Tolerances(1e-7 * force, 1e-10 * volume, n_force, spaces.n_free)
+
+
+class TimeStepper:
+    """Integrates one formulation on one section through a time grid."""
+
+    def __init__(self, spaces: Spaces, formulation: type, stats: SolverStats | None = None):
+        self.spaces = spaces
+        self.kernel = PoroelasticKernel(spaces, formulation)
+        self.stats = stats or SolverStats()
+        self.newton = NewtonSolver(
+            tolerances(spaces), constant_tangent=formulation.name == "linear", stats=self.stats
+        )
+
+    def _step(self, x, x_guess, volume_prev, pressure_pa, dt):
+        def evaluate(y, tangent):
+            return self.kernel.evaluate(y, volume_prev, pressure_pa, dt, tangent)
+
+        return self.newton.solve(evaluate, self.spaces.expand, x_guess, dt)
+
+    def _advance(self, x, volume_prev, t0, t1, pressure, guess, cuts=0):
+        """Solution at t1 from t0, cutting the step on failure; returns (x, outflow)."""
+        try:
+            x_new, evaluation = self._step(x, guess, volume_prev, float(pressure(t1)), t1 - t0)
+            return x_new, float(evaluation.residual_full[self.spaces.drained_p].sum())
+        except NotConvergedError as error:
+            if cuts >= MAX_STEP_CUTS:
+                raise SimulatorError(
+                    f"the solution did not converge at t = {t1:.2f} s even with the step cut "
+                    f"{MAX_STEP_CUTS} times ({error}); is the pressure too high for so soft a "
+                    "tissue?"
+                ) from error
+        mid = 0.5 * (t0 + t1)
+        x_mid, out_a = self._advance(x, volume_prev, t0, mid, pressure, x, cuts + 1)
+        x_end, out_b = self._advance(
+            x_mid, self.kernel.volume(x_mid), mid, t1, pressure, x_mid, cuts + 1
+        )
+        return x_end, out_a + out_b
+
+    def _record(self, history: History, t: float, x: np.ndarray, volume: np.ndarray, outflow):
+        history.t_s.append(t)
+        history.control_u_r_m.append(float(x[self.spaces.control_dof]))
+        history.tissue_volume_change_m3.append(
+            float(np.sum(volume * self.spaces.cells.tissue_weight))
+        )
+        history.outflow_m3.append(outflow)
+
+    def run(
+        self,
+        times_s: np.ndarray,
+        pressure: Callable[[float], float],
+        *,
+        field_times_s: tuple[float, ...] = (),
+        progress: Callable[[float], None] | None = None,
+    ) -> History:
+        """Integrate from rest at ``times_s[0]``; fields are kept at the listed times."""
+        try:
+            return self._run(times_s, pressure, field_times_s, progress)
+        finally:
+            self.newton.release()
+
+    def _run(self, times_s, pressure, field_times_s, progress) -> History:
+        history = History()
+        x = np.zeros(self.spaces.n_full)
+        x_prev, rate_prev = x, None
+        volume = self.kernel.volume(x)
+        self._record(history, float(times_s[0]), x, volume, 0.0)
+        before = np.r_[np.nan, times_s[:-2]]
+        for t0, t1, t_before in zip(times_s[:-1], times_s[1:], before, strict=True):
+            rate = (pressure(t1) - pressure(t0)) / (t1 - t0)
+            guess = x
+            if rate_prev is not None and np.isclose(rate, rate_prev, rtol=1e-9, atol=1e-9):
+                guess = x + (t1 - t0) / (t0 - t_before) * (x - x_prev)
+            x_new, outflow = self._advance(x, volume, t0, t1, pressure, guess)
+            x_prev, x, rate_prev = x, x_new, rate
+            volume = self.kernel.volume(x)
+            history.min_tissue_j = min(history.min_tissue_j, self._min_tissue_j(volume))
+            self._record(history, float(t1), x, volume, history.outflow_m3[-1] + outflow)
+            history.steps += 1
+            if any(np.isclose(t1, field_times_s)):
+                history.fields[float(t1)] = x.copy()
+            if progress is not None:
+                progress((t1 - times_s[0]) / (times_s[-1] - times_s[0]))
+        return history
+
+    def _min_tissue_j(self, volume: np.ndarray) -> float:
+        return float(np.min(volume[self.spaces.section.is_tissue])) + 1.0

@@ -1,0 +1,74 @@
+"""Robust line fits and the correlation-aware standard errors behind the split."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.signal import lfilter
+
+from estimator.regression import noise_model, robust_fit
+
+
+def _design(n):
+    t = np.arange(n) * 0.5
+    return t, np.column_stack([np.ones(n), t])
+
+
+@settings(max_examples=30)
+@given(intercept=st.floats(-1.0, 1.0), slope=st.floats(-1e-3, 1e-3), n=st.integers(12, 600))
+def test_an_exact_line_is_recovered_exactly(intercept, slope, n):
+    t, design = _design(n)
+    fit = robust_fit(design, intercept + slope * t, min_scale=1e-9)
+    assert fit.coefficients[0] == pytest.approx(intercept, abs=1e-9)
+    assert fit.coefficients[1] == pytest.approx(slope, abs=1e-11)
+    assert fit.rejected == 0
+
+
+@settings(max_examples=20)
+@given(seed=st.integers(0, 10_000), share=st.floats(0.01, 0.1))
+def test_outliers_are_rejected_and_do_not_move_the_line(seed, share):
+    rng = np.random.default_rng(seed)
+    t, design = _design(300)
+    y = 0.5 - 2e-4 * t + 0.01 * rng.standard_normal(t.size)
+    hit = rng.random(t.size) < share
+    y[hit] += rng.choice([-1.0, 1.0], np.count_nonzero(hit)) * rng.uniform(0.2, 2.0, hit.sum())
+    fit = robust_fit(design, y)
+    assert fit.rejected >= np.count_nonzero(hit)
+    assert fit.coefficients[1] == pytest.approx(-2e-4, abs=5e-5)
+
+
+def _ar1(rng, n, rho, sigma):
+    innovations = rng.standard_normal(n)
+    innovations[0] /= np.sqrt(1 - rho**2)
+    return lfilter([sigma * np.sqrt(1 - rho**2)], [1.0, -rho], innovations)
+
+
+def test_the_noise_model_finds_the_correlation_of_ar1_noise():
+    rng = np.random.default_rng(5)
+    model = noise_model([_ar1(rng, 4000, 0.8, 1.0) for _ in range(3)], 10)
+    gamma = model.autocovariance
+    assert gamma[0] == pytest.approx(1.0, rel=0.15)
+    assert gamma[1] / gamma[0] == pytest.approx(0.8, abs=0.03)
+    assert gamma[5] / gamma[0] == pytest.approx(0.8**5, abs=0.05)
+    assert model.innovation_variance == pytest.approx(1 - 0.8**2, rel=0.1)
+
+
+def test_white_noise_gives_the_textbook_variance_of_the_mean():
+    rng = np.random.default_rng(6)
+    model = noise_model([rng.standard_normal(5000)], 10)
+    assert model.variance_of_mean(100) == pytest.approx(1 / 100, rel=0.1)
+
+
+def test_slope_standard_errors_are_calibrated_under_correlated_noise():
+    rng = np.random.default_rng(7)
+    t, design = _design(300)
+    z = []
+    for _ in range(200):
+        y = 1e-4 * t + _ar1(rng, t.size, 0.75, 0.02) + 0.005 * rng.standard_normal(t.size)
+        fit = robust_fit(design, y)
+        se = np.sqrt(fit.covariance(noise_model([fit.psi], 10))[1, 1])
+        z.append((fit.coefficients[1] - 1e-4) / se)
+    coverage = np.mean(np.abs(z) < 1.96)
+    assert 0.9 <= coverage <= 0.99
