@@ -147,4 +147,7 @@ def segment_times(start: float, stop: float, dt_first: float, dt_max: float) -> 
     remainder = length - sum(growth)
     n = math.ceil(remainder / dt_max - 1e-9) if remainder > 1e-9 * length else 0
     steps = np.array(growth + [remainder / n] * n if n else growth)
-    return start + np.cumsum(steps)
+    times = start + np.cumsum(steps)
+    if times.size:
+        times[-1] = stop  # exactly, so that the next segment's start is a grid point
+    return times

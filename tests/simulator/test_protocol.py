@@ -47,7 +47,7 @@ def test_pressure_is_held_on_plateaus_and_zero_in_pauses(p, hold, ramp, pause):
     for h, c in zip(protocol.holds(), protocol.cycles, strict=True):
         plateau = np.linspace(h.t_plateau_s, h.t_release_s, 7)
         np.testing.assert_allclose(protocol.pressure_pa(plateau), c.pressure_pa)
-        deflated = np.linspace(h.t_release_s + ramp + 1e-6, h.t_end_s, 5)
+        deflated = np.linspace(min(h.t_release_s + ramp + 1e-6, h.t_end_s), h.t_end_s, 5)
         np.testing.assert_allclose(protocol.pressure_pa(deflated), 0.0, atol=1e-6)
     assert protocol.pressure_pa(np.array([0.0]))[0] == 0.0
 
