@@ -17,10 +17,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# The embedded default: SQLite under ./var, analyses in-process, the demo clinic
+# seeded on first start (its users and passwords are printed), on port 8000.
 run: $(STAMP)
-	mkdir -p var
-	$(BIN)/chamberlab demo-recording var/demo-recording.csv
-	$(BIN)/chamberlab analyze var/demo-recording.csv --circumference-mm 565.5 --r0-mm 60
+	$(BIN)/chamberlab serve --host 127.0.0.1 --port 8000
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

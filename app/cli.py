@@ -13,9 +13,17 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from app import commands as service_commands
+from app.users import commands as user_commands
 from estimator import cli as estimator_cli
+from simulator import cli as simulator_cli
 
-COMMAND_MODULES = (estimator_cli,)
+COMMAND_MODULES = (
+    estimator_cli,
+    simulator_cli,
+    user_commands,
+    service_commands,
+)
 
 EXIT_USAGE = 2
 

@@ -1,0 +1,22 @@
+# The chamberlab service image: the API (`chamberlab serve`), the worker
+# (`chamberlab worker`) and the one-shot migration (`chamberlab migrate`).
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    CHAMBERLAB_DATA_DIR=/data
+
+WORKDIR /srv/chamberlab
+COPY . .
+# Editable, so that the migrations are found beside the code they migrate.
+RUN pip install -e . \
+    && useradd --system --uid 10001 --home-dir /srv/chamberlab chamberlab \
+    && mkdir -p /data \
+    && chown chamberlab /data
+
+USER chamberlab
+VOLUME ["/data"]
+EXPOSE 8000
+
+CMD ["chamberlab", "serve", "--host", "0.0.0.0", "--port", "8000"]

@@ -1,0 +1,1 @@
+"""Analysis runs: one estimation of a recording, its status, progress and result."""

@@ -1,0 +1,1 @@
+"""The append-only record of who viewed, created, changed or exported patient data."""

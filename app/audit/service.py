@@ -1,0 +1,98 @@
+"""Writing and reading audit events."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from datetime import date, datetime
+from decimal import Decimal
+from enum import Enum
+from typing import Any
+
+from sqlalchemy import Select, select
+from sqlalchemy.orm import Session
+
+from app.audit.models import AuditEvent
+from app.core.db import count_rows
+from app.users.models import User
+
+
+def json_value(value: Any) -> Any:
+    """A JSON-safe form of a column value (dates as ISO 8601, enums as their value)."""
+    if isinstance(value, Enum):
+        return value.value
+    if isinstance(value, datetime | date):
+        return value.isoformat()
+    if isinstance(value, Decimal):
+        return float(value)
+    if isinstance(value, list | tuple):
+        return [json_value(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): json_value(v) for k, v in value.items()}
+    return value
+
+
+def record_event(
+    session: Session,
+    *,
+    actor: User | None,
+    action: str,
+    entity_type: str,
+    entity_id: int | str | None,
+    patient_id: int | None = None,
+    old: dict[str, Any] | None = None,
+    new: dict[str, Any] | None = None,
+    detail: str | None = None,
+) -> AuditEvent:
+    """Add an audit row to the caller's transaction, so that it lands with the change."""
+    event = AuditEvent(
+        actor_id=actor.id if actor is not None else None,
+        action=action,
+        entity_type=entity_type,
+        entity_id=None if entity_id is None else str(entity_id),
+        patient_id=patient_id,
+        old=json_value(old) if old is not None else None,
+        new=json_value(new) if new is not None else None,
+        detail=detail,
+    )
+    session.add(event)
+    return event
+
+
+def changes(before: Mapping[str, Any], after: Mapping[str, Any]) -> tuple[dict, dict]:
+    """The old and new values of the fields that differ between two snapshots."""
+    changed = [key for key in after if json_value(before.get(key)) != json_value(after[key])]
+    return {k: before.get(k) for k in changed}, {k: after[k] for k in changed}
+
+
+def audit_query(
+    *,
+    actor_id: int | None = None,
+    patient_id: int | None = None,
+    action: str | None = None,
+    entity_type: str | None = None,
+    since: datetime | None = None,
+    until: datetime | None = None,
+) -> Select[tuple[AuditEvent]]:
+    query = select(AuditEvent)
+    if actor_id is not None:
+        query = query.where(AuditEvent.actor_id == actor_id)
+    if patient_id is not None:
+        query = query.where(AuditEvent.patient_id == patient_id)
+    if action is not None:
+        query = query.where(AuditEvent.action == action)
+    if entity_type is not None:
+        query = query.where(AuditEvent.entity_type == entity_type)
+    if since is not None:
+        query = query.where(AuditEvent.occurred_at >= since)
+    if until is not None:
+        query = query.where(AuditEvent.occurred_at < until)
+    return query
+
+
+def list_events(
+    *, session: Session, query: Select[tuple[AuditEvent]], limit: int, offset: int
+) -> tuple[list[AuditEvent], int]:
+    """One page of the events ``query`` selects, newest first, and how many it selects."""
+    newest_first = query.order_by(AuditEvent.occurred_at.desc(), AuditEvent.id.desc())
+    events = list(session.scalars(newest_first.limit(limit).offset(offset)))
+    return events, count_rows(session, query)

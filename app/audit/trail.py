@@ -1,0 +1,69 @@
+"""The audit trail of one kind of record: what to snapshot, and one row per access or change."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from app.audit.models import AuditEvent
+from app.audit.service import changes, record_event
+from app.users.models import User
+
+
+@dataclass(frozen=True)
+class Trail:
+    """How records of ``entity_type`` are audited.
+
+    ``snapshot`` gives the audited field values of a record; ``patient_of`` the
+    patient it belongs to (None for records that are not patient data).
+    """
+
+    entity_type: str
+    snapshot: Callable[[Any], dict[str, Any]]
+    patient_of: Callable[[Any], int | None]
+
+    def _record(
+        self, session: Session, actor: User | None, action: str, record: Any, **values: Any
+    ) -> AuditEvent:
+        return record_event(
+            session,
+            actor=actor,
+            action=action,
+            entity_type=self.entity_type,
+            entity_id=record.id,
+            patient_id=self.patient_of(record),
+            **values,
+        )
+
+    def created(self, session: Session, actor: User | None, record: Any) -> AuditEvent:
+        """Call after a flush, so that the record has its id."""
+        return self._record(session, actor, "create", record, new=self.snapshot(record))
+
+    def viewed(
+        self, session: Session, actor: User, record: Any, *, detail: str | None = None
+    ) -> AuditEvent:
+        return self._record(session, actor, "view", record, detail=detail)
+
+    def changed(
+        self,
+        session: Session,
+        actor: User,
+        record: Any,
+        before: dict[str, Any],
+        after: dict[str, Any] | None = None,
+    ) -> AuditEvent | None:
+        """One row with the old and new value of each changed field; none if nothing changed.
+
+        ``after`` defaults to the record's snapshot now.
+        """
+        old, new = changes(before, self.snapshot(record) if after is None else after)
+        if not new:
+            return None
+        return self._record(session, actor, "update", record, old=old, new=new)
+
+    def deleted(self, session: Session, actor: User, record: Any) -> AuditEvent:
+        """Call before the delete: the row keeps what was removed."""
+        return self._record(session, actor, "delete", record, old=self.snapshot(record))

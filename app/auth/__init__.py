@@ -1,0 +1,1 @@
+"""Log-in, sessions and the role checks every route declares."""

@@ -1,0 +1,67 @@
+"""Who is calling, and may they: every route declares one of these dependencies."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Annotated
+
+from fastapi import Depends
+from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
+
+from app.auth.models import UserSession
+from app.auth.sessions import resolve_session
+from app.core.db import SessionDep
+from app.core.deps import SettingsDep
+from app.core.errors import AuthenticationError, PermissionDeniedError
+from app.users.models import Role, User
+
+SESSION_COOKIE = "chamberlab_session"
+
+_bearer = HTTPBearer(auto_error=False, description="The token returned by POST /auth/login")
+_cookie = APIKeyCookie(name=SESSION_COOKIE, auto_error=False, description="Browser session")
+
+
+def current_session(
+    session: SessionDep,
+    settings: SettingsDep,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    cookie: Annotated[str | None, Depends(_cookie)],
+) -> UserSession:
+    """The caller's live session, from ``Authorization: Bearer`` or the session cookie."""
+    token = bearer.credentials if bearer is not None else cookie
+    if not token:
+        raise AuthenticationError("not logged in")
+    return resolve_session(session=session, token=token, settings=settings)
+
+
+def current_user(row: Annotated[UserSession, Depends(current_session)]) -> User:
+    return row.user
+
+
+CurrentUser = Annotated[User, Depends(current_user)]
+
+
+def ensure_role_holder(user: User) -> None:
+    """Refuse accounts without any role: they may see no patient data."""
+    if not user.roles:
+        raise PermissionDeniedError("this account holds no role")
+
+
+def require_roles(*roles: Role) -> Callable[[User], User]:
+    """A dependency admitting users that hold at least one of ``roles`` (403 otherwise)."""
+    allowed = frozenset(roles)
+    names = " or ".join(sorted(allowed))
+
+    def check(user: CurrentUser) -> User:
+        if not user.roles & allowed:
+            raise PermissionDeniedError(f"this needs the {names} role")
+        return user
+
+    check.__name__ = f"require_{'_or_'.join(sorted(allowed))}"
+    return check
+
+
+ClinicianUser = Annotated[User, Depends(require_roles(Role.CLINICIAN))]
+ClinicalUser = Annotated[User, Depends(require_roles(Role.CLINICIAN, Role.THERAPIST))]
+AdminUser = Annotated[User, Depends(require_roles(Role.ADMIN))]
+StaffUser = Annotated[User, Depends(require_roles(Role.CLINICIAN, Role.THERAPIST, Role.ADMIN))]

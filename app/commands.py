@@ -1,0 +1,117 @@
+"""``chamberlab serve``, ``chamberlab migrate`` and ``chamberlab worker``.
+
+The embedded default (SQLite, no Redis) needs only ``serve``: it builds its
+database and runs analyses in-process. Production runs ``migrate`` once per
+release, then ``serve`` and one or more ``worker`` processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from app.core.config import ConfigurationError
+
+USER_ERRORS: tuple[type[Exception], ...] = (ConfigurationError,)
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8000
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    serve = subparsers.add_parser(
+        "serve",
+        help="start the web service (embedded: SQLite and in-process analyses)",
+        description="Start the API. Without CHAMBERLAB_REDIS_URL analyses run in this "
+        "process; on SQLite the database is migrated (and the demo clinic seeded) at start.",
+    )
+    serve.add_argument("--host", default=DEFAULT_HOST)
+    serve.add_argument("--port", type=int, default=DEFAULT_PORT)
+    serve.set_defaults(handler=serve_command)
+
+    migrate = subparsers.add_parser(
+        "migrate",
+        help="bring the database schema up to date (production's explicit step)",
+    )
+    migrate.set_defaults(handler=migrate_command)
+
+    worker = subparsers.add_parser(
+        "worker",
+        help="start a Celery worker for the analysis queue (needs CHAMBERLAB_REDIS_URL)",
+    )
+    worker.add_argument("--concurrency", type=int, default=2, help="worker processes")
+    worker.add_argument(
+        "--no-sweeper",
+        action="store_true",
+        help="do not run the sweeper schedule in this worker (run it in exactly one)",
+    )
+    worker.add_argument("--loglevel", default="INFO")
+    worker.set_defaults(handler=worker_command)
+
+
+def ensure_sqlite_directory(database_url: str) -> None:
+    from sqlalchemy.engine import make_url
+
+    database = make_url(database_url).database
+    if database and database != ":memory:":
+        Path(database).parent.mkdir(parents=True, exist_ok=True)
+
+
+def migrate_command(_args: argparse.Namespace) -> int:
+    from app.core.config import get_settings
+    from app.core.migrate import upgrade_database
+
+    settings = get_settings()
+    if settings.is_sqlite:
+        ensure_sqlite_directory(settings.database_url)
+    upgrade_database(settings.database_url)
+    print("database schema is up to date")
+    return 0
+
+
+def serve_command(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from app.core.config import get_settings
+    from app.core.migrate import upgrade_database
+    from app.demo.seed import print_demo_credentials, seed_demo_clinic
+    from app.jobs.dispatcher import app_dispatcher
+    from app.main import create_app
+
+    settings = get_settings()
+    if settings.is_sqlite:
+        ensure_sqlite_directory(settings.database_url)
+        upgrade_database(settings.database_url)
+    app = create_app(settings)
+    dispatcher = app_dispatcher(app)
+    if settings.is_embedded and settings.seed_demo:
+        dispatcher.dispatch(seed_demo_clinic(settings))
+        print_demo_credentials()
+    print(f"chamberlab serving on http://{args.host}:{args.port}  (API docs: /api/v1/docs)")
+    try:
+        uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+    finally:
+        dispatcher.stop()
+    return 0
+
+
+def worker_command(args: argparse.Namespace) -> int:
+    from app.core.config import get_settings
+    from worker.queues import QueueSettings
+
+    settings = get_settings()
+    from worker.tasks import app as celery  # refuses to build without CHAMBERLAB_REDIS_URL
+
+    queues = QueueSettings()
+    argv = [
+        "worker",
+        f"--loglevel={args.loglevel}",
+        f"--concurrency={args.concurrency}",
+        f"--queues={queues.analysis_queue}",
+    ]
+    if not args.no_sweeper:
+        schedule = Path(settings.data_dir) / "celerybeat-schedule"
+        schedule.parent.mkdir(parents=True, exist_ok=True)
+        argv += ["--beat", f"--schedule={schedule}"]
+    celery.worker_main(argv)
+    return 0

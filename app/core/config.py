@@ -1,0 +1,80 @@
+"""Service settings, read from ``CHAMBERLAB_*`` environment variables.
+
+The defaults describe the embedded mode: SQLite under ``./var/``, jobs run in
+the web process, no Redis. Production refuses the embedded secret key.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import SecretStr, ValidationError, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+EMBEDDED_SECRET_KEY = "chamberlab-embedded-default-secret-not-for-production"
+MIN_PRODUCTION_SECRET_LENGTH = 32
+
+
+class ConfigurationError(RuntimeError):
+    """The settings cannot run the service (e.g. production with the default secret)."""
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="CHAMBERLAB_", extra="ignore")
+
+    env: Literal["embedded", "development", "production"] = "embedded"
+    database_url: str = "sqlite:///./var/chamberlab.db"
+    redis_url: str | None = None
+    data_dir: Path = Path("var/data")
+    secret_key: SecretStr = SecretStr(EMBEDDED_SECRET_KEY)
+    session_idle_minutes: int = 30
+    session_absolute_hours: int = 12
+    login_max_failures: int = 5
+    login_lockout_minutes: int = 5
+    upload_max_bytes: int = 50 * 1024 * 1024
+    job_time_limit_s: int = 600
+    sweeper_interval_s: int = 30
+    seed_demo: bool = True
+
+    @model_validator(mode="after")
+    def _refuse_weak_production_secret(self) -> Settings:
+        if self.env != "production":
+            return self
+        secret = self.secret_key.get_secret_value()
+        if secret == EMBEDDED_SECRET_KEY:
+            raise ValueError(
+                "CHAMBERLAB_SECRET_KEY is the embedded default; production needs its own secret"
+            )
+        if len(secret) < MIN_PRODUCTION_SECRET_LENGTH:
+            raise ValueError(
+                f"CHAMBERLAB_SECRET_KEY must be at least {MIN_PRODUCTION_SECRET_LENGTH} "
+                "characters in production"
+            )
+        return self
+
+    @property
+    def is_embedded(self) -> bool:
+        return self.env == "embedded"
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.database_url.startswith("sqlite")
+
+
+def load_settings(**overrides: object) -> Settings:
+    """Build settings from the environment, turning validation errors into one clear message."""
+    try:
+        return Settings(**overrides)
+    except ValidationError as error:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'settings'}: {e['msg']}"
+            for e in error.errors()
+        )
+        raise ConfigurationError(f"invalid chamberlab settings: {problems}") from None
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    return load_settings()

@@ -1,0 +1,1 @@
+"""The demo clinic the embedded mode starts with: users, patients, visits, recordings."""

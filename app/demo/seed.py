@@ -1,0 +1,192 @@
+"""The demo clinic: one user of each role, two patients, their visits and recordings.
+
+The recordings are synthetic (``estimator.synthetic``) with known μ and k,
+so that the demo's numbers can be checked against the truth. The demo is
+seeded once, on the embedded database only; its passwords are public and
+printed at every start, which is why production never seeds it.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+from sqlalchemy.orm import Session
+
+from app.analysis.parameters import AnalysisParameters
+from app.core.config import Settings
+from app.core.db import session_factory
+from app.patients.schemas import PatientCreate
+from app.patients.service import create_patient
+from app.recordings.models import ChamberTest, Limb
+from app.recordings.service import Upload, create_recording
+from app.recordings.storage import RawFileStore
+from app.users.models import Role, User
+from app.users.schemas import UserCreate
+from app.users.service import create_user, find_user_by_email
+from app.visits.schemas import VisitCreate
+from app.visits.service import create_visit
+from estimator.synthetic import DemoParameters, synthesize, write_recording
+
+
+@dataclass(frozen=True)
+class DemoUser:
+    email: str
+    name: str
+    role: Role
+    password: str
+
+
+DEMO_USERS = (
+    DemoUser("clinician@demo.chamberlab", "Demo Clinician", Role.CLINICIAN, "demo-clinician-1"),
+    DemoUser("therapist@demo.chamberlab", "Demo Therapist", Role.THERAPIST, "demo-therapist-1"),
+    DemoUser("admin@demo.chamberlab", "Demo Admin", Role.ADMIN, "demo-admin-123"),
+)
+
+
+@dataclass(frozen=True)
+class DemoPatient:
+    study_code: str
+    name: str
+    affected: Limb
+    diagnosis: str
+    stage: str
+    # Affected limb per visit: (μ kPa, k m²); the unaffected limb stays at HEALTHY.
+    course: tuple[tuple[float, float], ...]
+
+
+HEALTHY = (14.0, 4e-14)
+DEMO_PATIENTS = (
+    DemoPatient(
+        "DEMO-001",
+        "Alice Example",
+        Limb.LEFT,
+        "secondary lymphedema after cancer treatment",
+        "II",
+        ((7.5, 45e-14), (8.6, 30e-14), (9.4, 15e-14)),
+    ),
+    DemoPatient(
+        "DEMO-002",
+        "Bob Example",
+        Limb.RIGHT,
+        "primary lymphedema",
+        "I",
+        ((9.0, 25e-14), (9.8, 18e-14), (10.3, 12e-14)),
+    ),
+)
+FIRST_VISIT = datetime(2026, 1, 12, 9, 30, tzinfo=UTC)
+VISIT_INTERVAL = timedelta(days=28)
+CIRCUMFERENCE_MM = {True: 600.0, False: 520.0}
+R0_MM = 60.0
+
+
+def synthetic_csv(params: DemoParameters) -> bytes:
+    """The synthetic recording for ``params`` as the CSV file a plethysmograph would export."""
+    with tempfile.TemporaryDirectory() as directory:
+        path = Path(directory) / "recording.csv"
+        write_recording(synthesize(params), path, params)
+        return path.read_bytes()
+
+
+def demo_recording_bytes(mu_kpa: float, k_m2: float, *, affected: bool, seed: int) -> bytes:
+    """A synthetic recording of a limb with the given μ and k, as CSV bytes."""
+    return synthetic_csv(
+        DemoParameters(
+            outer_radius_mm=CIRCUMFERENCE_MM[affected] / (2 * math.pi),
+            core_radius_mm=R0_MM,
+            shear_modulus_kpa=mu_kpa,
+            permeability_m2=k_m2,
+            seed=seed,
+        )
+    )
+
+
+def _seed_patient(
+    session: Session, store: RawFileStore, demo: DemoPatient, clinician: User, seed: int
+) -> list[int]:
+    patient = create_patient(
+        session=session,
+        data=PatientCreate(
+            study_code=demo.study_code,
+            name=demo.name,
+            sex="unknown",
+            diagnosis=demo.diagnosis,
+            stage=demo.stage,
+            affected_side=demo.affected.value,
+        ),
+        actor=clinician,
+    )
+    run_ids = []
+    for number, affected_values in enumerate(demo.course):
+        visit = create_visit(
+            session=session,
+            patient_id=patient.id,
+            data=VisitCreate(
+                visit_at=FIRST_VISIT + number * VISIT_INTERVAL,
+                ipc_mode="sequential",
+                ipc_chambers=4,
+                ipc_pressures_mmhg=[50, 45, 40, 35],
+                ipc_inflation_s=20,
+                ipc_hold_s=30,
+                ipc_deflation_s=10,
+                ipc_session_min=45,
+                ipc_sessions_per_day=1,
+                stockings="flat-knit class 2",
+            ),
+            actor=clinician,
+        )
+        for limb in Limb:
+            affected = limb == demo.affected
+            mu_kpa, k_m2 = affected_values if affected else HEALTHY
+            seed += 1
+            _, run = create_recording(
+                session=session,
+                store=store,
+                visit_id=visit.id,
+                upload=Upload(
+                    data=demo_recording_bytes(mu_kpa, k_m2, affected=affected, seed=seed),
+                    filename=f"{demo.study_code}-visit{number + 1}-{limb.value}.csv",
+                    limb=limb,
+                    affected=affected,
+                    parameters=AnalysisParameters(
+                        circumference_mm=CIRCUMFERENCE_MM[affected],
+                        r0_mm=R0_MM,
+                        test=ChamberTest.TWO_CHAMBER,
+                    ),
+                    gauge_site_cm=10.0,
+                ),
+                actor=clinician,
+            )
+            run_ids.append(run.id)
+    return run_ids
+
+
+def seed_demo_clinic(settings: Settings) -> list[int]:
+    """Create the demo clinic unless it exists; return the analysis runs it queued."""
+    store = RawFileStore(settings.data_dir)
+    with session_factory(settings.database_url)() as session:
+        if find_user_by_email(session=session, email=DEMO_USERS[0].email) is not None:
+            return []
+        users = {
+            demo.role: create_user(
+                session=session,
+                data=UserCreate(
+                    email=demo.email, name=demo.name, roles=[demo.role], password=demo.password
+                ),
+                actor=None,
+            )
+            for demo in DEMO_USERS
+        }
+        run_ids = []
+        for number, demo in enumerate(DEMO_PATIENTS):
+            run_ids += _seed_patient(session, store, demo, users[Role.CLINICIAN], seed=100 * number)
+    return run_ids
+
+
+def print_demo_credentials() -> None:
+    print("Demo clinic users (embedded mode only; these passwords are public):")
+    for demo in DEMO_USERS:
+        print(f"  {demo.role.value:<10} {demo.email:<28} password: {demo.password}")

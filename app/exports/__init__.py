@@ -1,0 +1,1 @@
+"""Pseudonymous cohort exports for research: CSV rows and their data dictionary."""

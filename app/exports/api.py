@@ -1,0 +1,85 @@
+"""Export API: the pseudonymous cohort CSV and its data dictionary (admins only)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from datetime import UTC, date, datetime, time
+
+from fastapi import APIRouter
+from fastapi.responses import StreamingResponse
+
+from app.audit.service import record_event
+from app.auth.deps import AdminUser
+from app.core.db import SessionDep, session_factory
+from app.core.deps import SettingsDep
+from app.core.schemas import text
+from app.exports.cohort import CohortFilter, data_dictionary, stream_cohort
+from app.patients.models import IslStage
+
+router = APIRouter(tags=["exports"])
+
+CSV_MEDIA_TYPE = "text/csv; charset=utf-8"
+CSV_RESPONSE = {200: {"content": {"text/csv": {}}, "description": "CSV, streamed"}}
+
+
+def at(day: date | None, moment: time) -> datetime | None:
+    return None if day is None else datetime.combine(day, moment, tzinfo=UTC)
+
+
+def csv_response(lines: Iterator[str], filename: str) -> StreamingResponse:
+    return StreamingResponse(
+        lines,
+        media_type=CSV_MEDIA_TYPE,
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
+
+
+@router.get(
+    "/exports/cohort.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="One row per succeeded analysis run, without identifying fields",
+)
+def export_cohort(
+    user: AdminUser,
+    session: SessionDep,
+    settings: SettingsDep,
+    visit_from: date | None = None,
+    visit_to: date | None = None,
+    diagnosis: text(120) | None = None,
+    stage: IslStage | None = None,
+    all_runs: bool = False,
+) -> StreamingResponse:
+    """Visits from ``visit_from`` to ``visit_to`` inclusive (UTC days); by default only the
+    latest succeeded run of each recording, with ``all_runs`` every succeeded run."""
+    filters = CohortFilter(
+        visit_from=at(visit_from, time.min),
+        visit_to=at(visit_to, time.max),
+        diagnosis=diagnosis,
+        stage=stage.value if stage else None,
+        all_runs=all_runs,
+    )
+    record_event(
+        session,
+        actor=user,
+        action="export",
+        entity_type="cohort",
+        entity_id=None,
+        detail=(
+            f"cohort.csv visit_from={visit_from} visit_to={visit_to} diagnosis={diagnosis!r} "
+            f"stage={filters.stage} all_runs={all_runs}"
+        ),
+    )
+    session.commit()
+    lines = stream_cohort(session_factory(settings.database_url), filters)
+    return csv_response(lines, "cohort.csv")
+
+
+@router.get(
+    "/exports/data-dictionary.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="What each column of cohort.csv holds, with its unit",
+)
+def export_data_dictionary(user: AdminUser) -> StreamingResponse:
+    return csv_response(data_dictionary(), "data-dictionary.csv")

@@ -1,0 +1,122 @@
+"""The cohort query and its CSV stream: one row per succeeded analysis run.
+
+Every cell is computed by the database (see columns.py). PostgreSQL writes
+the CSV itself (``COPY … TO STDOUT``), which keeps a large export at the
+database's pace; elsewhere the rows pass through Python's csv writer as they
+are.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import Select, select
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.analysis.models import AnalysisRun, RunStatus
+from app.analysis.service import latest_succeeded_runs
+from app.exports.columns import (
+    COLUMNS,
+    DICTIONARY_HEADER,
+    FIRST_VISIT,
+    HEADER,
+    RESULTS,
+    dictionary_rows,
+)
+from app.patients.models import Patient
+from app.recordings.models import Recording
+from app.visits.models import Visit
+
+ROWS_PER_CHUNK = 1000
+CHUNK_BYTES = 256 * 1024
+EXPORT_WORK_MEM = "64MB"
+
+
+@dataclass(frozen=True)
+class CohortFilter:
+    """Which runs to export; every field narrows the selection."""
+
+    visit_from: datetime | None = None
+    visit_to: datetime | None = None
+    diagnosis: str | None = None
+    stage: str | None = None
+    all_runs: bool = False
+
+
+def cohort_query(filters: CohortFilter) -> Select:
+    """The export's rows; the patient's identifying fields are never selected."""
+    query = (
+        select(*(column.expression.label(column.name) for column in COLUMNS))
+        .select_from(AnalysisRun)
+        .join(Recording, Recording.id == AnalysisRun.recording_id)
+        .join(Visit, Visit.id == Recording.visit_id)
+        .join(Patient, Patient.id == Visit.patient_id)
+        .join(FIRST_VISIT, FIRST_VISIT.c.patient_id == Patient.id)
+        .join(RESULTS, RESULTS.c.run_id == AnalysisRun.id)
+        .where(AnalysisRun.status == RunStatus.SUCCEEDED.value)
+    )
+    if not filters.all_runs:
+        latest = latest_succeeded_runs().subquery()
+        query = query.join(latest, latest.c.run_id == AnalysisRun.id)
+    if filters.visit_from is not None:
+        query = query.where(Visit.visit_at >= filters.visit_from)
+    if filters.visit_to is not None:
+        query = query.where(Visit.visit_at <= filters.visit_to)
+    if filters.diagnosis is not None:
+        query = query.where(Patient.diagnosis == filters.diagnosis)
+    if filters.stage is not None:
+        query = query.where(Patient.stage == filters.stage)
+    return query.order_by(Patient.study_code, Visit.visit_at, Recording.id, AnalysisRun.id)
+
+
+def csv_text(rows: Iterable[Iterable[Any]]) -> Iterator[str]:
+    """CSV text in chunks of ``ROWS_PER_CHUNK`` rows (None as an empty cell)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    for count, row in enumerate(rows, start=1):
+        writer.writerow(row)
+        if count % ROWS_PER_CHUNK == 0:
+            yield buffer.getvalue()
+            buffer.seek(0)
+            buffer.truncate()
+    yield buffer.getvalue()
+
+
+def _postgres_copy(session: Session, query: Select) -> Iterator[str]:
+    sql = query.compile(session.get_bind(), compile_kwargs={"literal_binds": True})
+    cursor = session.connection().connection.driver_connection.cursor()
+    # The rows are sorted whole; let the sort stay in memory rather than spill to disk.
+    cursor.execute(f"SET LOCAL work_mem = '{EXPORT_WORK_MEM}'")
+    copy_sql = f"COPY ({sql}) TO STDOUT WITH (FORMAT csv)"
+    with cursor.copy(copy_sql) as copy:
+        # COPY hands over about a row at a time; the response gets larger pieces.
+        pending: list[bytes] = []
+        size = 0
+        for data in copy:
+            pending.append(bytes(data))
+            size += len(data)
+            if size >= CHUNK_BYTES:
+                yield b"".join(pending).decode("utf-8")
+                pending, size = [], 0
+        yield b"".join(pending).decode("utf-8")
+
+
+def stream_cohort(sessions: sessionmaker[Session], filters: CohortFilter) -> Iterator[str]:
+    """The cohort CSV, read with its own session so that it outlives the request's."""
+    yield next(csv_text([HEADER]))
+    with sessions() as session:
+        query = cohort_query(filters)
+        if session.get_bind().dialect.name == "postgresql":
+            yield from _postgres_copy(session, query)
+        else:
+            rows = session.execute(query, execution_options={"yield_per": ROWS_PER_CHUNK})
+            yield from csv_text(rows)
+
+
+def data_dictionary() -> Iterator[str]:
+    return csv_text([DICTIONARY_HEADER, *dictionary_rows()])

@@ -1,0 +1,217 @@
+"""The columns of the cohort export: one list that drives the query and the data dictionary.
+
+Each column is an SQL expression over the run, its recording, visit and
+patient. Nothing here identifies a patient: the study code stands for them,
+and visit dates appear only as days since their first visit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sqlalchemy import Boolean, Float, Integer, String, func, select
+from sqlalchemy.sql import ColumnElement
+from sqlalchemy.types import TypeEngine
+
+from app.analysis.models import AnalysisRun, RunStatus
+from app.exports.sql import (
+    DaysBetween,
+    JsonJoin,
+    JsonLength,
+    JsonPart,
+    JsonValue,
+    boolean_text,
+    safe_text,
+)
+from app.patients.models import Patient
+from app.recordings.models import Recording
+from app.visits.models import Visit
+
+# The clinical protocol holds at most four pressures (50, 80, 100, 120 mmHg);
+# ``n_cycles`` shows when a recording held more than the export has columns for.
+MAX_CYCLES = 4
+LIST_SEPARATOR = ";"
+FLAG_SEPARATOR = " | "
+
+# Each result read once per row: a stored result is compressed, and reading
+# every value from the column would decompress it again for each; the
+# subquery's copy is decompressed once (OFFSET 0 keeps it from being inlined).
+RESULTS = (
+    select(AnalysisRun.id.label("run_id"), JsonPart(AnalysisRun.result, ()).label("result"))
+    .where(AnalysisRun.status == RunStatus.SUCCEEDED.value)
+    .offset(0)
+    .subquery("results")
+)
+
+FIRST_VISIT = (
+    select(Visit.patient_id, func.min(Visit.visit_at).label("first_visit_at"))
+    .group_by(Visit.patient_id)
+    .subquery("first_visit")
+)
+
+
+@dataclass(frozen=True)
+class ExportColumn:
+    name: str
+    kind: str  # "text", "integer", "number" or "boolean"
+    unit: str
+    description: str
+    expression: ColumnElement
+
+
+def text(name: str, description: str, expression: ColumnElement) -> ExportColumn:
+    return ExportColumn(name, "text", "", description, safe_text(expression))
+
+
+def number(name: str, unit: str, description: str, expression: ColumnElement) -> ExportColumn:
+    return ExportColumn(name, "number", unit, description, expression)
+
+
+def integer(name: str, description: str, expression: ColumnElement) -> ExportColumn:
+    return ExportColumn(name, "integer", "", description, expression)
+
+
+def boolean(name: str, description: str, expression: ColumnElement) -> ExportColumn:
+    return ExportColumn(name, "boolean", "", description, boolean_text(expression))
+
+
+def cycle(i: int, name: str, type_: TypeEngine | None = None) -> ColumnElement:
+    """A value of the ``i``-th cycle of the result (a number unless ``type_`` says otherwise)."""
+    return JsonValue(RESULTS.c.result, ("cycles", i, name), type_ or Float())
+
+
+def headline(name: str, type_: TypeEngine) -> ColumnElement:
+    return JsonValue(RESULTS.c.result, ("result", name), type_)
+
+
+def parameter(name: str, type_: TypeEngine | None = None) -> ColumnElement:
+    return JsonValue(AnalysisRun.parameters, (name,), type_ or Float())
+
+
+def _cycle_columns(i: int) -> list[ExportColumn]:
+    n, hold = f"cycle{i + 1}", f"Hold {i + 1}:"
+    return [
+        number(
+            f"{n}_pressure_mmhg",
+            "mmHg",
+            f"{hold} chamber pressure",
+            cycle(i, "pressure_mmhg"),
+        ),
+        number(
+            f"{n}_delta_c_undrained_mm",
+            "mm",
+            f"{hold} undrained drop ΔC_u",
+            cycle(i, "delta_c_undrained_mm"),
+        ),
+        number(
+            f"{n}_delta_c_drained_mm",
+            "mm",
+            f"{hold} drained creep ΔC_d",
+            cycle(i, "delta_c_drained_mm"),
+        ),
+        boolean(
+            f"{n}_creep_detected",
+            f"{hold} creep distinguishable from noise",
+            cycle(i, "creep_detected", type_=Boolean()),
+        ),
+        number(
+            f"{n}_mu_kpa",
+            "kPa",
+            f"{hold} shear modulus μ (METHOD.md eq. 21)",
+            cycle(i, "mu_kpa"),
+        ),
+        number(
+            f"{n}_mu_kpa_eq20",
+            "kPa",
+            f"{hold} μ, zero axial force closure (eq. 20)",
+            cycle(i, "mu_kpa_eq20"),
+        ),
+        number(
+            f"{n}_k_m2",
+            "m²",
+            f"{hold} permeability k (eq. 22); empty without creep",
+            cycle(i, "k_m2"),
+        ),
+        text(
+            f"{n}_flags",
+            f"{hold} flags, ' | ' separated",
+            JsonJoin(RESULTS.c.result, ("cycles", i, "flags"), FLAG_SEPARATOR),
+        ),
+    ]
+
+
+COLUMNS: tuple[ExportColumn, ...] = (
+    text("study_code", "Pseudonymous patient code", Patient.study_code),
+    number(
+        "days_since_baseline",
+        "days",
+        "Visit time since the patient's first visit",
+        DaysBetween(Visit.visit_at, FIRST_VISIT.c.first_visit_at),
+    ),
+    integer(
+        "visit_utc_offset_min",
+        "UTC offset of the visit's local time (time of day)",
+        Visit.visit_utc_offset_min,
+    ),
+    text("limb", "left or right", Recording.limb),
+    boolean("affected", "The measured limb is affected", Recording.affected),
+    text("diagnosis", "Diagnosis", Patient.diagnosis),
+    text("stage", "ISL lymphedema stage (0, I, II, III)", Patient.stage),
+    integer("analysis_run_id", "Analysis run", AnalysisRun.id),
+    integer("recording_id", "Recording analysed", Recording.id),
+    text("test", "two-chamber or single", parameter("test", String())),
+    number(
+        "circumference_mm", "mm", "Tape circumference C_0, if given", parameter("circumference_mm")
+    ),
+    number("re_mm", "mm", "Outer radius R_e, if given", parameter("re_mm")),
+    number("r0_mm", "mm", "Core radius R_0, if given", parameter("r0_mm")),
+    number("thickness_mm", "mm", "Tissue layer R_e − R_0, if given", parameter("thickness_mm")),
+    number("b_mm", "mm", "Drainage length b", parameter("b_mm")),
+    number("chamber_width_mm", "mm", "Chamber width W", parameter("chamber_width_mm")),
+    number("gauge_site_cm", "cm", "Gauge site above the malleolus", Recording.gauge_site_cm),
+    number("m", "", "Calibration constant M (eq. 22)", parameter("m")),
+    text(
+        "protocol_pressures_mmhg",
+        "Protocol pressures used without a pressure channel, ';' separated",
+        JsonJoin(AnalysisRun.parameters, ("pressures_mmhg",), LIST_SEPARATOR),
+    ),
+    integer("n_cycles", "Holds found", JsonLength(RESULTS.c.result, ("cycles",))),
+    *(column for i in range(MAX_CYCLES) for column in _cycle_columns(i)),
+    number("mu_kpa", "kPa", "Headline shear modulus μ", AnalysisRun.mu_kpa),
+    number("mu_ci95_low_kpa", "kPa", "μ 95 % interval, lower", AnalysisRun.mu_ci95_low_kpa),
+    number("mu_ci95_high_kpa", "kPa", "μ 95 % interval, upper", AnalysisRun.mu_ci95_high_kpa),
+    integer("mu_cycle", "Hold that gave μ (0-based)", headline("mu_cycle", Integer())),
+    number("k_m2", "m²", "Headline permeability k", AnalysisRun.k_m2),
+    number("k_ci95_low_m2", "m²", "k 95 % interval, lower", AnalysisRun.k_ci95_low_m2),
+    number("k_ci95_high_m2", "m²", "k 95 % interval, upper", AnalysisRun.k_ci95_high_m2),
+    integer("k_cycle", "Hold that gave k (0-based)", headline("k_cycle", Integer())),
+    text("k_status", "determined or not_determinable", AnalysisRun.k_status),
+    text("k_reason", "Why k is not determinable", headline("k_reason", String())),
+    text(
+        "recording_warnings",
+        "Repairs the reader made, ' | ' separated",
+        JsonJoin(RESULTS.c.result, ("recording", "warnings"), FLAG_SEPARATOR),
+    ),
+    text("estimator_version", "Estimator that computed the run", AnalysisRun.estimator_version),
+    text("ipc_mode", "IPC mode in effect", Visit.ipc_mode),
+    integer("ipc_chambers", "IPC chambers", Visit.ipc_chambers),
+    text(
+        "ipc_pressures_mmhg",
+        "IPC pressure per chamber, distal first, ';' separated",
+        JsonJoin(Visit.ipc_pressures_mmhg, (), LIST_SEPARATOR),
+    ),
+    number("ipc_inflation_s", "s", "IPC inflation time", Visit.ipc_inflation_s),
+    number("ipc_hold_s", "s", "IPC hold time", Visit.ipc_hold_s),
+    number("ipc_deflation_s", "s", "IPC deflation time", Visit.ipc_deflation_s),
+    number("ipc_session_min", "min", "IPC session length", Visit.ipc_session_min),
+    integer("ipc_sessions_per_day", "IPC sessions per day", Visit.ipc_sessions_per_day),
+    text("bandaging", "Bandaging in effect", Visit.bandaging),
+    text("stockings", "Compression stockings in effect", Visit.stockings),
+)
+
+HEADER = tuple(column.name for column in COLUMNS)
+DICTIONARY_HEADER = ("column", "type", "unit", "description")
+
+
+def dictionary_rows() -> list[tuple[str, str, str, str]]:
+    return [(c.name, c.kind, c.unit, c.description) for c in COLUMNS]

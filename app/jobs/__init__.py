@@ -1,0 +1,1 @@
+"""Handing analysis runs to whatever executes them: Celery, or an in-process runner."""

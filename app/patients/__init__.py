@@ -1,0 +1,1 @@
+"""Patients: a pseudonymous study code, identifying fields for clinical staff only."""

@@ -1,0 +1,153 @@
+"""Patient records: create, read, search, change and delete, each audited."""
+
+from __future__ import annotations
+
+import secrets
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import ColumnElement, Select, or_, select
+from sqlalchemy.orm import Session
+
+from app.audit.trail import Trail
+from app.auth.deps import ensure_role_holder
+from app.core.db import count_rows, get_or_404
+from app.core.errors import ConflictError
+from app.core.schemas import refuse_clearing
+from app.patients.models import Patient
+from app.patients.schemas import PatientCreate, PatientUpdate
+from app.users.models import User
+
+AUDITED_FIELDS = (
+    "study_code",
+    "name",
+    "date_of_birth",
+    "hospital_number",
+    "sex",
+    "diagnosis",
+    "stage",
+    "affected_side",
+    "notes",
+)
+REQUIRED_FIELDS = ("study_code", "name", "sex", "diagnosis", "stage", "affected_side")
+STUDY_CODE_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"  # no 0/O or 1/I to misread
+
+
+def patient_snapshot(patient: Patient) -> dict[str, Any]:
+    return {field: getattr(patient, field) for field in AUDITED_FIELDS}
+
+
+TRAIL = Trail("patient", snapshot=patient_snapshot, patient_of=lambda patient: patient.id)
+
+
+@dataclass(frozen=True)
+class PatientFilter:
+    q: str | None = None
+    diagnosis: str | None = None
+    stage: str | None = None
+    sex: str | None = None
+    affected_side: str | None = None
+
+
+def new_study_code() -> str:
+    """A random code that reveals nothing about the patient or the order of enrolment."""
+    return "P-" + "".join(secrets.choice(STUDY_CODE_ALPHABET) for _ in range(8))
+
+
+def _ensure_unique(session: Session, fields: dict[str, Any], *, exclude_id: int | None = None):
+    for column in (Patient.study_code, Patient.hospital_number):
+        value = fields.get(column.key)
+        if value is None:
+            continue
+        query = select(Patient.id).where(column == value, Patient.id != (exclude_id or 0))
+        if session.scalar(query) is not None:
+            raise ConflictError(f"another patient already has this {column.key.replace('_', ' ')}")
+
+
+def create_patient(*, session: Session, data: PatientCreate, actor: User) -> Patient:
+    fields = {**data.model_dump(), "study_code": data.study_code or new_study_code()}
+    _ensure_unique(session, fields)
+    patient = Patient(**fields, created_by_id=actor.id)
+    session.add(patient)
+    session.flush()
+    TRAIL.created(session, actor, patient)
+    session.commit()
+    return patient
+
+
+def get_patient(*, session: Session, patient_id: int, user: User) -> Patient:
+    """The patient, or NotFoundError; checks that ``user`` may see patient records at all."""
+    ensure_role_holder(user)
+    return get_or_404(session, Patient, patient_id, "patient")
+
+
+def view_patient(*, session: Session, patient_id: int, user: User) -> Patient:
+    patient = get_patient(session=session, patient_id=patient_id, user=user)
+    TRAIL.viewed(session, user, patient)
+    session.commit()
+    return patient
+
+
+def _like(term: str) -> str:
+    escaped = term.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return f"%{escaped}%"
+
+
+def _search_condition(q: str, user: User) -> ColumnElement[bool]:
+    """Study code for everyone; name and hospital number only for those who may see them."""
+    by_code = Patient.study_code.ilike(_like(q), escape="\\")
+    if not user.is_clinical:
+        return by_code
+    return or_(by_code, Patient.name.ilike(_like(q), escape="\\"), Patient.hospital_number == q)
+
+
+def _filtered(query: Select, filters: PatientFilter, user: User) -> Select:
+    if filters.q:
+        query = query.where(_search_condition(filters.q, user))
+    for column, value in (
+        (Patient.diagnosis, filters.diagnosis),
+        (Patient.stage, filters.stage),
+        (Patient.sex, filters.sex),
+        (Patient.affected_side, filters.affected_side),
+    ):
+        if value is not None:
+            query = query.where(column == value)
+    return query
+
+
+def list_patients(
+    *, session: Session, filters: PatientFilter, user: User, limit: int, offset: int
+) -> tuple[list[Patient], int]:
+    """One page of matching patients by study code; each patient shown is audited as viewed."""
+    ensure_role_holder(user)
+    query = _filtered(select(Patient), filters, user)
+    total = count_rows(session, query)
+    page = query.order_by(Patient.study_code).limit(limit).offset(offset)
+    patients = list(session.scalars(page))
+    for patient in patients:
+        TRAIL.viewed(session, user, patient, detail="list")
+    session.commit()
+    return patients, total
+
+
+def update_patient(
+    *, session: Session, patient_id: int, data: PatientUpdate, actor: User
+) -> Patient:
+    patient = get_patient(session=session, patient_id=patient_id, user=actor)
+    fields = data.model_dump(exclude_unset=True)
+    refuse_clearing(fields, REQUIRED_FIELDS)
+    _ensure_unique(session, fields, exclude_id=patient.id)
+    before = patient_snapshot(patient)
+    for field, value in fields.items():
+        setattr(patient, field, value)
+    TRAIL.changed(session, actor, patient, before)
+    session.commit()
+    return patient
+
+
+def delete_patient(*, session: Session, patient_id: int, actor: User) -> None:
+    """Delete the patient with everything recorded about them; the audit log keeps the record."""
+    patient = get_patient(session=session, patient_id=patient_id, user=actor)
+    TRAIL.deleted(session, actor, patient)
+    session.delete(patient)
+    session.commit()

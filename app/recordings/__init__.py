@@ -1,0 +1,1 @@
+"""Recordings: uploaded chamber-test files, their geometry and their raw bytes."""

@@ -1,0 +1,288 @@
+"""Storing an upload, reading it back, and asking for another analysis of it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from pydantic import ValidationError
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.analysis import service as runs
+from app.analysis.models import AnalysisRun
+from app.analysis.parameters import AnalysisParameters, parse_pressures
+from app.audit.service import record_event
+from app.audit.trail import Trail
+from app.core.errors import NotFoundError, UnprocessableError
+from app.core.schemas import refuse_clearing
+from app.recordings.models import Limb, Recording
+from app.recordings.schemas import ReanalyseRequest, RecordingUpdate
+from app.recordings.storage import RawFileStore
+from app.users.models import User
+from app.visits.models import Visit
+from app.visits.service import get_visit
+from estimator.errors import EstimatorError
+from estimator.io import ColumnMapping, read_recording
+from estimator.recording import Recording as ParsedRecording
+
+T = TypeVar("T")
+
+FILENAME_MAX = 255
+
+
+def recording_snapshot(recording: Recording) -> dict[str, Any]:
+    """The audited fields of a recording (its bytes are identified by their sha256)."""
+    return {
+        "visit_id": recording.visit_id,
+        "limb": recording.limb,
+        "affected": recording.affected,
+        "original_filename": recording.original_filename,
+        "sha256": recording.sha256,
+        "gauge_site_cm": recording.gauge_site_cm,
+    }
+
+
+TRAIL = Trail(
+    "recording",
+    snapshot=recording_snapshot,
+    patient_of=lambda recording: recording.visit.patient_id,
+)
+
+
+@dataclass(frozen=True)
+class Upload:
+    """An uploaded file with the form fields that describe it."""
+
+    data: bytes
+    filename: str
+    limb: Limb
+    affected: bool
+    parameters: AnalysisParameters
+    column_map: str | None = None
+    gauge_site_cm: float | None = None
+
+
+def clean_filename(name: str | None) -> str:
+    """The uploader's filename as metadata: printable, bounded, never a path."""
+    base = (name or "").replace("\\", "/").rsplit("/", 1)[-1]
+    printable = "".join(ch for ch in base if ch.isprintable())
+    return printable[-FILENAME_MAX:] or "upload"
+
+
+def checked(build: Callable[[], T]) -> T:
+    """``build()``, with the estimator's and pydantic's complaints answered as 422."""
+    try:
+        return build()
+    except EstimatorError as error:
+        raise UnprocessableError(str(error)) from None
+    except ValidationError as error:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'input'}: {e['msg']}" for e in error.errors()
+        )
+        raise UnprocessableError(problems) from None
+    except ValueError as error:
+        raise UnprocessableError(str(error)) from None
+
+
+def upload_parameters(*, pressures: str | None, **values: Any) -> AnalysisParameters:
+    """Form fields (named as the command-line options) → validated analysis parameters."""
+    fields = {name: value for name, value in values.items() if value is not None}
+    return checked(lambda: AnalysisParameters(pressures_mmhg=parse_pressures(pressures), **fields))
+
+
+def parse_upload(upload: Upload) -> ParsedRecording:
+    """Read the file as the job will; a bad file or geometry is refused here with 422."""
+
+    def parse() -> ParsedRecording:
+        upload.parameters.check()
+        mapping = ColumnMapping.parse(upload.column_map) if upload.column_map else None
+        return read_recording(
+            upload.data,
+            filename=upload.filename,
+            mapping=mapping,
+            initial_circumference_mm=upload.parameters.initial_circumference_mm(),
+        )
+
+    return checked(parse)
+
+
+def create_recording(
+    *, session: Session, store: RawFileStore, visit_id: int, upload: Upload, actor: User
+) -> tuple[Recording, AnalysisRun]:
+    """Store the file and queue its analysis; commits. Nothing is left half-stored on error."""
+    visit = get_visit(session=session, visit_id=visit_id, user=actor)
+    parsed = parse_upload(upload)
+    stored = store.save(upload.data)
+    try:
+        recording = Recording(
+            visit_id=visit.id,
+            limb=upload.limb.value,
+            affected=upload.affected,
+            original_filename=upload.filename,
+            storage_key=stored.storage_key,
+            sha256=stored.sha256,
+            size_bytes=stored.size_bytes,
+            column_map=upload.column_map,
+            samples=parsed.samples,
+            duration_s=parsed.duration_s,
+            sampling_hz=parsed.sampling_hz,
+            has_pressure=parsed.pressure_pa is not None,
+            warnings=list(parsed.warnings),
+            gauge_site_cm=upload.gauge_site_cm,
+            **recording_geometry(upload.parameters),
+            uploaded_by_id=actor.id,
+        )
+        session.add(recording)
+        session.flush()
+        run = runs.create_run(
+            session=session, recording=recording, parameters=upload.parameters, actor=actor
+        )
+        TRAIL.created(session, actor, recording)
+        session.commit()
+    except BaseException:
+        session.rollback()
+        store.delete(stored.storage_key)
+        raise
+    return recording, run
+
+
+def recording_geometry(parameters: AnalysisParameters) -> dict[str, Any]:
+    """The geometry columns of a recording row, as entered at upload."""
+    return {
+        "circumference_mm": parameters.circumference_mm,
+        "re_mm": parameters.re_mm,
+        "r0_mm": parameters.r0_mm,
+        "thickness_mm": parameters.thickness_mm,
+        "b_mm": parameters.b_mm,
+        "chamber_width_mm": parameters.chamber_width_mm,
+        "test": parameters.test.value,
+        "pressures_mmhg": None
+        if parameters.pressures_mmhg is None
+        else list(parameters.pressures_mmhg),
+    }
+
+
+def get_recording(*, session: Session, recording_id: int, user: User) -> tuple[Recording, Visit]:
+    """The recording and its visit, when the user may see the patient (404 otherwise)."""
+    recording = session.get(Recording, recording_id)
+    if recording is None:
+        raise NotFoundError(f"recording {recording_id} not found")
+    visit = get_visit(session=session, visit_id=recording.visit_id, user=user)
+    return recording, visit
+
+
+def view_recording(
+    *, session: Session, recording_id: int, user: User
+) -> tuple[Recording, list[AnalysisRun]]:
+    """The recording with its runs, newest first; the view is audited."""
+    recording, _ = get_recording(session=session, recording_id=recording_id, user=user)
+    history = runs.runs_of_recording(session=session, recording_id=recording.id)
+    TRAIL.viewed(session, user, recording)
+    session.commit()
+    return recording, history
+
+
+def list_recordings(
+    *, session: Session, visit_id: int, user: User, limb: Limb | None = None
+) -> list[Recording]:
+    """The visit's recordings in upload order, optionally of one limb; the view is audited."""
+    visit = get_visit(session=session, visit_id=visit_id, user=user)
+    query = select(Recording).where(Recording.visit_id == visit.id)
+    if limb is not None:
+        query = query.where(Recording.limb == limb.value)
+    recordings = list(session.scalars(query.order_by(Recording.id)))
+    record_event(
+        session,
+        actor=user,
+        action="view",
+        entity_type=TRAIL.entity_type,
+        entity_id=None,
+        patient_id=visit.patient_id,
+        detail=f"list of {len(recordings)} recordings of visit {visit.id}",
+    )
+    session.commit()
+    return recordings
+
+
+def update_recording(
+    *, session: Session, recording_id: int, data: RecordingUpdate, actor: User
+) -> Recording:
+    """Correct what was said about the limb; the geometry changes only through re-analysis."""
+    recording, _ = get_recording(session=session, recording_id=recording_id, user=actor)
+    fields = data.model_dump(exclude_unset=True)
+    refuse_clearing(fields, ("limb", "affected"))
+    before = recording_snapshot(recording)
+    for name, value in fields.items():
+        setattr(recording, name, value)
+    TRAIL.changed(session, actor, recording, before)
+    session.commit()
+    return recording
+
+
+def delete_recording(
+    *, session: Session, store: RawFileStore, recording_id: int, actor: User
+) -> None:
+    """Remove the recording, its runs and, once that has committed, its raw file."""
+    recording, _ = get_recording(session=session, recording_id=recording_id, user=actor)
+    storage_key = recording.storage_key
+    TRAIL.deleted(session, actor, recording)
+    session.delete(recording)
+    session.commit()
+    store.delete(storage_key)
+
+
+def download_raw(
+    *, session: Session, store: RawFileStore, recording_id: int, user: User
+) -> tuple[Recording, bytes]:
+    """The original bytes, checked against their sha256; the download is audited."""
+    recording, visit = get_recording(session=session, recording_id=recording_id, user=user)
+    data = store.read(recording.storage_key, sha256=recording.sha256)
+    record_event(
+        session,
+        actor=user,
+        action="download",
+        entity_type="recording",
+        entity_id=recording.id,
+        patient_id=visit.patient_id,
+        detail=f"raw file {recording.original_filename!r}",
+    )
+    session.commit()
+    return recording, data
+
+
+def reanalyse(
+    *, session: Session, recording_id: int, request: ReanalyseRequest, user: User
+) -> AnalysisRun:
+    """A new queued run with the recording's inputs, changed where asked; commits."""
+    recording, visit = get_recording(session=session, recording_id=recording_id, user=user)
+    changes = request.model_dump(exclude={"pressures"}, exclude_none=True)
+    if request.pressures is not None:
+        changes["pressures_mmhg"] = checked(lambda: parse_pressures(request.pressures))
+    parameters = checked(lambda: uploaded_parameters(session, recording).with_changes(changes))
+    checked(parameters.check)
+    run = runs.create_run(session=session, recording=recording, parameters=parameters, actor=user)
+    record_event(
+        session,
+        actor=user,
+        action="create",
+        entity_type="analysis_run",
+        entity_id=run.id,
+        patient_id=visit.patient_id,
+        new=run.parameters,
+        detail=f"re-analysis of recording {recording.id}",
+    )
+    session.commit()
+    return run
+
+
+def uploaded_parameters(session: Session, recording: Recording) -> AnalysisParameters:
+    """The parameters of the recording's first run: what was entered at upload."""
+    first = session.scalars(
+        select(AnalysisRun)
+        .where(AnalysisRun.recording_id == recording.id)
+        .order_by(AnalysisRun.id)
+        .limit(1)
+    ).one()
+    return runs.run_parameters(first)

@@ -1,0 +1,59 @@
+"""The shape of a patient's trend."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from pydantic import BaseModel, Field
+
+from app.recordings.models import Limb
+from app.visits.schemas import Treatment
+
+
+class LimbPoint(BaseModel):
+    """One limb at one visit: the latest succeeded run of its latest recording."""
+
+    limb: Limb
+    affected: bool
+    recording_id: int
+    analysis_run_id: int
+    mu_kpa: float | None
+    mu_ci95_kpa: tuple[float, float] | None
+    k_m2: float | None
+    k_ci95_m2: tuple[float, float] | None
+    k_status: str | None
+    mu_change_kpa: float | None
+    mu_change_pct: float | None
+    k_change_m2: float | None
+    k_change_pct: float | None
+
+
+class LimbRatio(BaseModel):
+    """Affected over unaffected limb at one visit (None where either value is missing)."""
+
+    mu_ratio: float | None
+    k_ratio: float | None
+
+
+class TrendVisit(BaseModel):
+    visit_id: int
+    visit_at: datetime
+    visit_utc_offset_min: int = Field(description="UTC offset of the local time of day")
+    days_since_baseline: float
+    treatment: Treatment
+    limbs: list[LimbPoint]
+    affected_to_unaffected: LimbRatio | None
+
+
+class TrendRead(BaseModel):
+    """Per visit and limb, μ and k, their change from the limb's baseline, and the treatment.
+
+    The patient's baseline is their first visit, from which
+    ``days_since_baseline`` counts; changes compare each limb with its own
+    earliest measured visit.
+    """
+
+    patient_id: int
+    study_code: str
+    baseline_visit_id: int | None
+    visits: list[TrendVisit]

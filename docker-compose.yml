@@ -1,0 +1,100 @@
+# Production-like deployment: PostgreSQL, Redis, a one-shot migration, the API
+# and a worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) in the
+# environment or in a .env file beside this file:  docker compose up -d
+name: chamberlab
+
+x-chamberlab-env: &chamberlab-env
+  CHAMBERLAB_ENV: production
+  CHAMBERLAB_DATABASE_URL: postgresql+psycopg://chamberlab:chamberlab@postgres:5432/chamberlab
+  CHAMBERLAB_REDIS_URL: redis://redis:6379/0
+  CHAMBERLAB_DATA_DIR: /data
+  CHAMBERLAB_SECRET_KEY: ${CHAMBERLAB_SECRET_KEY:?set CHAMBERLAB_SECRET_KEY (32+ characters)}
+
+services:
+  postgres:
+    image: postgres:16
+    environment:
+      POSTGRES_USER: chamberlab
+      POSTGRES_PASSWORD: chamberlab
+      POSTGRES_DB: chamberlab
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U chamberlab -d chamberlab"]
+      interval: 5s
+      timeout: 5s
+      retries: 20
+    restart: unless-stopped
+
+  redis:
+    image: redis:7
+    # Persist the queue, so that queued analyses survive a Redis restart.
+    command: ["redis-server", "--appendonly", "yes"]
+    volumes:
+      - redisdata:/data
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      timeout: 5s
+      retries: 20
+    restart: unless-stopped
+
+  migrate:
+    build: .
+    image: chamberlab:latest
+    command: ["chamberlab", "migrate"]
+    environment: *chamberlab-env
+    depends_on:
+      postgres:
+        condition: service_healthy
+    restart: "no"
+
+  api:
+    image: chamberlab:latest
+    command: ["chamberlab", "serve", "--host", "0.0.0.0", "--port", "8000"]
+    environment: *chamberlab-env
+    ports:
+      - "8000:8000"
+    volumes:
+      - rawdata:/data
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    healthcheck:
+      test:
+        - CMD
+        - python
+        - -c
+        - "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/v1/openapi.json', timeout=4)"
+      interval: 10s
+      timeout: 5s
+      retries: 10
+      start_period: 10s
+    restart: unless-stopped
+
+  worker:
+    image: chamberlab:latest
+    # One worker runs the sweeper; add more with `--no-sweeper`.
+    command: ["chamberlab", "worker", "--concurrency", "2"]
+    environment: *chamberlab-env
+    volumes:
+      - rawdata:/data
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD-SHELL", "celery -A worker inspect ping --destination celery@$$HOSTNAME --timeout 5"]
+      interval: 30s
+      timeout: 15s
+      retries: 5
+      start_period: 20s
+    restart: unless-stopped
+
+volumes:
+  pgdata:
+  redisdata:
+  rawdata:

@@ -1,0 +1,63 @@
+"""Alembic environment: the service's models are the target of every migration."""
+
+from __future__ import annotations
+
+import importlib
+
+from alembic import context
+from sqlalchemy import create_engine, pool
+
+from app.core.config import get_settings
+from app.core.db import Base
+
+# Every module that defines tables, so that autogenerate sees the whole schema.
+MODEL_MODULES = (
+    "app.users.models",
+    "app.auth.models",
+    "app.patients.models",
+    "app.visits.models",
+    "app.audit.models",
+    "app.recordings.models",
+    "app.analysis.models",
+)
+
+for module in MODEL_MODULES:
+    importlib.import_module(module)
+
+target_metadata = Base.metadata
+
+
+def database_url() -> str:
+    return context.config.attributes.get("database_url") or get_settings().database_url
+
+
+def run_migrations_offline() -> None:
+    context.configure(
+        url=database_url(),
+        target_metadata=target_metadata,
+        literal_binds=True,
+        render_as_batch=database_url().startswith("sqlite"),
+    )
+    with context.begin_transaction():
+        context.run_migrations()
+
+
+def run_migrations_online() -> None:
+    url = database_url()
+    engine = create_engine(url, poolclass=pool.NullPool)
+    with engine.connect() as connection:
+        context.configure(
+            connection=connection,
+            target_metadata=target_metadata,
+            render_as_batch=url.startswith("sqlite"),
+            compare_type=True,
+        )
+        with context.begin_transaction():
+            context.run_migrations()
+    engine.dispose()
+
+
+if context.is_offline_mode():
+    run_migrations_offline()
+else:
+    run_migrations_online()

@@ -1,0 +1,115 @@
+"""``chamberlab create-user``: the first admin from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import uuid
+from collections.abc import Iterator
+
+import pytest
+
+from app.cli import main
+from app.core.config import get_settings
+from app.core.db import session_factory
+from app.core.security import verify_password
+from app.users import commands
+from app.users.service import find_user_by_email
+
+
+def run(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="chamberlab")
+    commands.register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.handler(args)
+
+
+@pytest.fixture
+def database(postgres_url: str, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    monkeypatch.setenv("CHAMBERLAB_DATABASE_URL", postgres_url)
+    get_settings.cache_clear()
+    yield postgres_url
+    get_settings.cache_clear()
+
+
+def test_creates_an_admin_with_a_password_from_stdin(
+    database: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr("sys.stdin", io.StringIO("first admin password\n"))
+    argv = [
+        "create-user",
+        "--role",
+        "admin",
+        "--role",
+        "clinician",
+        "--email",
+        "Head@Clinic.Example",
+        "--name",
+        "Head of Clinic",
+        "--password-stdin",
+    ]
+    assert run(argv) == 0
+    assert "head@clinic.example" in capsys.readouterr().out
+    with session_factory(database)() as session:
+        user = find_user_by_email(session=session, email="head@clinic.example")
+        assert user is not None
+        assert {r.value for r in user.roles} == {"admin", "clinician"}
+        assert verify_password("first admin password", user.password_hash)
+
+
+def test_the_prompt_asks_twice_and_refuses_a_mismatch(
+    database: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    answers = iter(["one long password", "another password"])
+    monkeypatch.setattr("getpass.getpass", lambda prompt: next(answers))
+    argv = ["create-user", "--role", "therapist", "--email", "t@clinic.example", "--name", "T"]
+    with pytest.raises(ValueError, match="differ"):
+        run(argv)
+
+
+@pytest.mark.parametrize(
+    ("password", "message"), [("short", "at least 10 characters"), ("x" * 2000, "at most")]
+)
+def test_a_weak_password_is_refused(
+    password: str, message: str, database: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr("sys.stdin", io.StringIO(password + "\n"))
+    argv = [
+        "create-user",
+        "--role",
+        "admin",
+        "--email",
+        "w@clinic.example",
+        "--name",
+        "W",
+        "--password-stdin",
+    ]
+    with pytest.raises(ValueError, match=message):
+        run(argv)
+
+
+def test_an_unknown_role_is_a_usage_error() -> None:
+    with pytest.raises(SystemExit):
+        run(["create-user", "--role", "superuser", "--email", "x@y.z", "--name", "X"])
+
+
+def test_the_chamberlab_command_reports_a_duplicate_in_one_line(
+    database: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = [
+        "create-user",
+        "--role",
+        "clinician",
+        "--email",
+        f"dup-{uuid.uuid4().hex[:8]}@c.test",
+        "--name",
+        "D",
+        "--password-stdin",
+    ]
+    monkeypatch.setattr("sys.stdin", io.StringIO("a long enough password\n"))
+    assert main(argv) == 0
+    monkeypatch.setattr("sys.stdin", io.StringIO("a long enough password\n"))
+    assert main(argv) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("chamberlab create-user: error: a user with e-mail")
+    assert "\n" not in error

@@ -1,0 +1,126 @@
+"""A small clinic for the recording, analysis, trend and export tests.
+
+``Clinic`` wraps an app client with one logged-in account per role set, a
+patient and a visit, and knows how to upload a synthetic recording and wait
+for its analysis.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.core.config import Settings
+from app.demo.seed import synthetic_csv
+from app.jobs.dispatcher import InProcessDispatcher, app_dispatcher
+from app.main import API_PREFIX
+from app.patients.models import Patient
+from app.users.models import Role
+from app.visits.models import Visit
+from estimator.synthetic import DemoParameters
+from tests.service.accounts import ROLE_SETS, Account
+from tests.service.core.records import new_patient, new_visit
+
+# Short and coarse, so that each analysis takes a fraction of a second.
+FAST_RECORDING = DemoParameters(
+    pressures_mmhg=(50.0, 80.0), hold_s=120.0, pause_s=40.0, lead_s=30.0, sampling_hz=20.0
+)
+GEOMETRY_FORM = {"re_mm": "90", "r0_mm": "60", "limb": "left", "affected": "true"}
+RUN_TIMEOUT_S = 60.0
+
+
+def recording_csv(params: DemoParameters = FAST_RECORDING) -> bytes:
+    return synthetic_csv(params)
+
+
+@pytest.fixture(scope="session")
+def fast_csv() -> bytes:
+    return recording_csv()
+
+
+@dataclass
+class Clinic:
+    client: TestClient
+    settings: Settings
+    accounts: dict[str, Account]
+    patient: Patient
+    visit: Visit
+
+    def headers(self, role: str = "clinician") -> dict[str, str]:
+        return self.accounts[role].headers
+
+    def upload(
+        self,
+        data: bytes,
+        *,
+        visit_id: int | None = None,
+        filename: str = "recording.csv",
+        role: str = "clinician",
+        **form: str,
+    ):
+        fields = {**GEOMETRY_FORM, **form}
+        return self.client.post(
+            f"{API_PREFIX}/visits/{visit_id or self.visit.id}/recordings",
+            files={"file": (filename, data, "text/csv")},
+            data=fields,
+            headers=self.headers(role),
+        )
+
+    def run(self, run_id: int) -> dict[str, Any]:
+        response = self.client.get(f"{API_PREFIX}/analysis-runs/{run_id}", headers=self.headers())
+        assert response.status_code == 200, response.text
+        return response.json()
+
+    def wait_for_run(self, run_id: int, timeout_s: float = RUN_TIMEOUT_S) -> dict[str, Any]:
+        """Poll the run until it has finished, as a client would."""
+        dispatcher = app_dispatcher(self.client.app)
+        if isinstance(dispatcher, InProcessDispatcher):
+            dispatcher.wait_idle()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            run = self.run(run_id)
+            if run["status"] in {"succeeded", "failed"} or time.monotonic() > deadline:
+                return run
+            time.sleep(0.1)
+
+
+def stop_dispatcher(client: TestClient) -> None:
+    dispatcher = getattr(client.app.state, "dispatcher", None)
+    if dispatcher is not None:
+        dispatcher.stop()
+
+
+@pytest.fixture
+def make_clinic(
+    request: pytest.FixtureRequest,
+    make_client: Callable[..., TestClient],
+    make_account: Callable[[str, tuple[Role, ...]], Account],
+) -> Callable[..., Clinic]:
+    """A clinic on ``database_url``: accounts of every role set, a patient and a visit."""
+
+    def make(database_url: str, **overrides: object) -> Clinic:
+        accounts = {name: make_account(database_url, roles) for name, roles in ROLE_SETS.items()}
+        author = accounts["clinician"].user
+        patient = new_patient(database_url, author)
+        visit = new_visit(database_url, patient, author)
+        client = make_client(database_url, **overrides)
+        request.addfinalizer(lambda: stop_dispatcher(client))
+        return Clinic(
+            client=client,
+            settings=client.app.state.settings,
+            accounts=accounts,
+            patient=patient,
+            visit=visit,
+        )
+
+    return make
+
+
+@pytest.fixture
+def sqlite_clinic(sqlite_url: str, make_clinic: Callable[..., Clinic]) -> Clinic:
+    return make_clinic(sqlite_url)

@@ -1,0 +1,147 @@
+"""The production path: PostgreSQL, Redis and a real ``chamberlab worker`` process.
+
+The crash test makes the interruption deterministic with row locks: the
+test holds the run's row while the worker claims it, takes the lock again
+right after the claim commits, so that the worker's next write (progress
+or result) waits; the worker is then killed outright, mid-job.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import psycopg
+import pytest
+
+from tests.service.pipeline.conftest import Clinic
+from tests.service.pipeline.test_upload_embedded import expected_result
+from tests.service.pipeline.worker_process import WorkerProcess
+from tests.support.services import ensure_redis, redis_url, require
+
+pytestmark = pytest.mark.integration
+
+REDIS_DB = 2
+LOCK_TIMEOUT_S = 60.0
+JOB_TIME_LIMIT_S = 4  # short, so that a killed job counts as stuck within seconds
+
+
+@pytest.fixture
+def queue_env(postgres_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, str]:
+    """Settings shared by this test's API and workers: own queue names, own Redis DB."""
+    require(ensure_redis(), "Redis")
+    prefix = f"test-{uuid.uuid4().hex[:8]}-"
+    monkeypatch.setenv("CHAMBERLAB_QUEUE_PREFIX", prefix)
+    env = {
+        **os.environ,
+        "CHAMBERLAB_ENV": "development",
+        "CHAMBERLAB_DATABASE_URL": postgres_url,
+        "CHAMBERLAB_REDIS_URL": redis_url(REDIS_DB),
+        "CHAMBERLAB_DATA_DIR": str(tmp_path / "data"),
+        "CHAMBERLAB_QUEUE_PREFIX": prefix,
+        "CHAMBERLAB_JOB_TIME_LIMIT_S": str(JOB_TIME_LIMIT_S),
+        "CHAMBERLAB_SWEEPER_INTERVAL_S": "1",
+    }
+    return env
+
+
+@pytest.fixture
+def start_worker(
+    queue_env: dict[str, str], tmp_path: Path
+) -> Iterator[Callable[[], WorkerProcess]]:
+    started: list[WorkerProcess] = []
+
+    def start() -> WorkerProcess:
+        worker = WorkerProcess(queue_env, tmp_path / f"worker-{len(started)}.log")
+        started.append(worker)
+        return worker
+
+    yield start
+    for worker in started:
+        worker.stop()
+
+
+@pytest.fixture
+def pg_clinic(postgres_url: str, queue_env: dict[str, str], make_clinic, tmp_path: Path) -> Clinic:
+    return make_clinic(
+        postgres_url,
+        env="development",
+        redis_url=queue_env["CHAMBERLAB_REDIS_URL"],
+        data_dir=tmp_path / "data",
+        job_time_limit_s=JOB_TIME_LIMIT_S,
+    )
+
+
+def libpq_url(sqlalchemy_url: str) -> str:
+    return sqlalchemy_url.replace("postgresql+psycopg://", "postgresql://")
+
+
+def test_upload_is_analysed_by_the_worker(pg_clinic: Clinic, start_worker, fast_csv: bytes):
+    start_worker()
+    response = pg_clinic.upload(fast_csv)
+    assert response.status_code == 202, response.text
+
+    run = pg_clinic.wait_for_run(response.json()["analysis_run_id"])
+
+    assert run["status"] == "succeeded", run["error"]
+    assert run["attempts"] == 1
+    assert run["result"] == expected_result(fast_csv)
+
+
+def wait_for_lock_waiter(conn: psycopg.Connection, database: str, count: int = 1) -> None:
+    """Until ``count`` other backends of ``database`` wait for a lock."""
+    deadline = time.monotonic() + LOCK_TIMEOUT_S
+    while time.monotonic() < deadline:
+        waiting = conn.execute(
+            "SELECT count(*) FROM pg_stat_activity WHERE datname = %s "
+            "AND wait_event_type = 'Lock' AND pid <> pg_backend_pid()",
+            (database,),
+        ).fetchone()[0]
+        if waiting >= count:
+            return
+        time.sleep(0.05)
+    raise AssertionError("no backend came to wait for the lock")
+
+
+@pytest.mark.slow
+def test_a_worker_killed_mid_job_leaves_a_run_that_finishes_exactly_once(
+    pg_clinic: Clinic, start_worker, fast_csv: bytes, postgres_url: str
+):
+    response = pg_clinic.upload(fast_csv)  # queued; no worker is running yet
+    assert response.status_code == 202, response.text
+    run_id = response.json()["analysis_run_id"]
+    url, database = libpq_url(postgres_url), postgres_url.rsplit("/", 1)[1]
+    lock_sql = "SELECT status, attempts FROM analysis_run WHERE id = %s FOR UPDATE"
+
+    with (
+        psycopg.connect(url) as first,
+        psycopg.connect(url) as second,
+        psycopg.connect(url, autocommit=True) as observer,
+    ):
+        first.execute(lock_sql, (run_id,))
+        worker = start_worker()
+        wait_for_lock_waiter(observer, database)  # the worker's claim waits for `first`
+        taken: list[tuple] = []
+        relock = threading.Thread(
+            target=lambda: taken.append(second.execute(lock_sql, (run_id,)).fetchone())
+        )
+        relock.start()
+        wait_for_lock_waiter(observer, database, count=2)  # `second` queues behind the claim
+        first.rollback()
+        relock.join(timeout=LOCK_TIMEOUT_S)
+        assert taken == [("running", 1)]  # claimed, and the worker's next write now waits
+        wait_for_lock_waiter(observer, database)
+        worker.kill()
+        second.rollback()
+
+    assert pg_clinic.run(run_id)["status"] == "running"  # as a crash leaves it
+    start_worker()  # its sweeper finds the run stuck past the time limit and requeues it
+
+    run = pg_clinic.wait_for_run(run_id, timeout_s=60)
+    assert run["status"] == "succeeded", run["error"]
+    assert run["attempts"] == 2
+    assert run["result"] == expected_result(fast_csv)

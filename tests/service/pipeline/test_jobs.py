@@ -1,0 +1,147 @@
+"""The job and the sweeper: redelivery is harmless, failures are recorded, no run is lost."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+import pytest
+from sqlalchemy import update
+
+from app.analysis import service as runs
+from app.analysis.models import AnalysisRun
+from app.core.db import session_factory, utcnow
+from app.jobs.dispatcher import app_dispatcher
+from app.main import API_PREFIX
+from tests.service.pipeline.conftest import Clinic
+from worker.jobs import analyse_run
+from worker.sweeper import sweep
+
+
+@pytest.fixture
+def finished(sqlite_clinic: Clinic, fast_csv: bytes) -> dict:
+    accepted = sqlite_clinic.upload(fast_csv).json()
+    return sqlite_clinic.wait_for_run(accepted["analysis_run_id"])
+
+
+def set_run(clinic: Clinic, run_id: int, **values) -> None:
+    with session_factory(clinic.settings.database_url)() as session:
+        session.execute(update(AnalysisRun).where(AnalysisRun.id == run_id).values(**values))
+        session.commit()
+
+
+def test_a_second_delivery_of_a_finished_run_changes_nothing(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    assert analyse_run(finished["id"], context) is None
+    assert sqlite_clinic.run(finished["id"]) == finished
+
+
+def test_a_stuck_run_is_requeued_and_finishes_once(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    # As a worker killed mid-job leaves it: running, result not yet written.
+    set_run(
+        sqlite_clinic, finished["id"], status="running", result=None,
+        started_at=utcnow() - timedelta(hours=1),
+    )  # fmt: skip
+    sent: list[int] = []
+
+    report = sweep(
+        context.sessions,
+        lambda ids: sent.extend(ids) or ids,
+        stuck_after=timedelta(minutes=10),
+        dispatch_grace=timedelta(seconds=0),
+    )
+
+    assert report.requeued == (finished["id"],)
+    assert sent == [finished["id"]]
+    assert analyse_run(finished["id"], context) == "succeeded"
+    assert analyse_run(finished["id"], context) is None  # the sweeper's duplicate send
+    again = sqlite_clinic.run(finished["id"])
+    assert again["status"] == "succeeded"
+    assert again["attempts"] == 2
+    assert again["result"] == finished["result"]
+
+
+def test_a_recent_running_run_is_left_alone(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    set_run(sqlite_clinic, finished["id"], status="running", started_at=utcnow())
+    report = sweep(
+        context.sessions, lambda ids: ids,
+        stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=0),
+    )  # fmt: skip
+    assert report == type(report)(requeued=(), dispatched=())
+    assert sqlite_clinic.run(finished["id"])["status"] == "running"
+
+
+def test_a_run_never_handed_to_a_queue_is_sent_by_the_sweeper(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    set_run(
+        sqlite_clinic, finished["id"], status="queued", dispatched_at=None,
+        created_at=utcnow() - timedelta(minutes=1),
+    )  # fmt: skip
+    report = sweep(
+        context.sessions, lambda ids: ids,
+        stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=10),
+    )  # fmt: skip
+    assert report.dispatched == (finished["id"],)
+
+
+def test_a_replaced_attempt_cannot_overwrite_the_run(sqlite_clinic: Clinic, finished):
+    sessions = app_dispatcher(sqlite_clinic.client.app).context.sessions
+    set_run(sqlite_clinic, finished["id"], status="queued")
+    with sessions() as session:
+        stale = runs.claim_run(session, finished["id"])
+        runs.requeue_stuck_runs(session, running_since_before=utcnow() + timedelta(seconds=1))
+        current = runs.claim_run(session, finished["id"])
+        assert current == stale + 1
+        assert not runs.record_failure(
+            session, finished["id"], stale, "late answer", estimator_version="x"
+        )
+        assert runs.record_success(session, finished["id"], current, finished["result"])
+    run = sqlite_clinic.run(finished["id"])
+    assert run["status"] == "succeeded"
+    assert run["error"] is None
+
+
+def test_a_missing_raw_file_fails_the_run_with_the_reason(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    for path in (sqlite_clinic.settings.data_dir / "raw").iterdir():
+        path.unlink()
+    set_run(sqlite_clinic, finished["id"], status="queued")
+    assert analyse_run(finished["id"], context) == "failed"
+    run = sqlite_clinic.run(finished["id"])
+    assert run["status"] == "failed"
+    assert "missing" in run["error"]
+
+
+def test_a_run_interrupted_too_often_is_failed_not_requeued(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    set_run(
+        sqlite_clinic, finished["id"], status="running", attempts=runs.MAX_ATTEMPTS,
+        started_at=utcnow() - timedelta(hours=1),
+    )  # fmt: skip
+    report = sweep(
+        context.sessions, lambda ids: ids,
+        stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=0),
+    )  # fmt: skip
+    assert report.requeued == ()
+    run = sqlite_clinic.run(finished["id"])
+    assert run["status"] == "failed"
+    assert "interrupted" in run["error"]
+
+
+def test_the_raw_file_of_a_deleted_visit_is_swept_away(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    raw = sqlite_clinic.settings.data_dir / "raw"
+    response = sqlite_clinic.client.delete(
+        f"{API_PREFIX}/visits/{sqlite_clinic.visit.id}", headers=sqlite_clinic.headers("admin")
+    )
+    assert response.status_code == 204, response.text
+    assert len(list(raw.iterdir())) == 1  # the database forgot it; the disk not yet
+
+    report = sweep(
+        context.sessions, lambda ids: ids, store=context.store,
+        stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=0),
+        orphan_grace=timedelta(0),
+    )  # fmt: skip
+    assert report.removed_files == 1
+    assert list(raw.iterdir()) == []
