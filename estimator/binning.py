@@ -16,8 +16,12 @@ SPACING_SAMPLES = 1024  # enough to know the sample spacing
 
 
 def sample_spacing_s(t_s: np.ndarray) -> float:
-    """Median spacing of the first SPACING_SAMPLES samples."""
-    return float(np.median(np.diff(t_s[: SPACING_SAMPLES + 1]))) if t_s.size > 1 else 0.0
+    """Median of at most SPACING_SAMPLES steps between neighbours, evenly spread over the
+    recording: robust to the few pauses between joined blocks, and cheap at any length."""
+    if t_s.size < 2:
+        return 0.0
+    stride = max(1, (t_s.size - 1) // SPACING_SAMPLES)
+    return float(np.median(t_s[1::stride] - t_s[:-1:stride]))
 
 
 def bin_width_s(t_s: np.ndarray) -> float:

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+
+from estimator.binning import sample_spacing_s
 
 
 @dataclass(frozen=True)
@@ -34,12 +37,11 @@ class Recording:
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0]) if self.t_s.size else 0.0
 
-    @property
+    @cached_property
     def sampling_hz(self) -> float:
-        """Median sampling rate, robust to the gaps between LabChart blocks."""
-        if self.t_s.size < 2:
-            return 0.0
-        return float(1.0 / np.median(np.diff(self.t_s)))
+        """Median sampling rate, robust to the gaps between LabChart blocks; computed once."""
+        spacing = sample_spacing_s(self.t_s)
+        return 1.0 / spacing if spacing > 0 else 0.0
 
     def summary(self) -> dict:
         return {

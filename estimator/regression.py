@@ -14,11 +14,11 @@ finite window.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import toeplitz
 from scipy.signal import lfilter
 
 HUBER_C = 1.345
@@ -32,6 +32,8 @@ START = 5e-2
 FINISH = 1e-4
 POINTS_PER_AR_TERM = 5
 IMPULSE_FACTOR = 4  # impulse response length, in multiples of the longest series
+RESTORE_ITERATIONS = 30
+RESTORE_TOLERANCE = 1e-3  # of γ(0): far below what the noise model itself can resolve
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,7 @@ class NoiseModel:
 
     autocovariance: np.ndarray
     innovation_variance: float
+    order: int = 0
 
     def variance_of_mean(self, count: int) -> float:
         """Variance of the mean of ``count`` consecutive points."""
@@ -54,17 +57,17 @@ class NoiseModel:
         short windows: Γ is n × n)."""
         centred = t - t.mean()
         weights = centred / (centred @ centred)
-        gamma = np.zeros(t.size)
-        known = min(t.size, self.autocovariance.size)
-        gamma[:known] = self.autocovariance[:known]
-        return float(weights @ toeplitz(gamma) @ weights)
+        # Σ_l γ(|l|) Σ_t c(t) c(t + l): the quadratic form without building Γ.
+        pairs = np.correlate(weights, weights, "full")[t.size - 1 :]
+        gamma = _padded(self.autocovariance, t.size)
+        return float(2 * (pairs @ gamma) - pairs[0] * gamma[0])
 
 
 @dataclass(frozen=True)
 class RobustFit:
     """Coefficients, the robust residual scale, the number of points the biweight rejected
-    outright (weight zero), and what the covariance needs: ψ(e), ψ'(e), the prior weights,
-    and the residuals with rejected points set to zero."""
+    outright (weight zero) and which they are, the residuals, and what the covariance needs:
+    ψ(e), ψ'(e), the prior weights, and the residuals with rejected points set to zero."""
 
     coefficients: np.ndarray
     scale: float
@@ -74,20 +77,21 @@ class RobustFit:
     psi: np.ndarray
     psi_slope: np.ndarray
     kept_residuals: np.ndarray
+    residuals: np.ndarray
+    outlying: np.ndarray
 
     def covariance(self, psi_noise: NoiseModel) -> np.ndarray:
         """C Γ Cᵀ with C = A⁻¹ (a x)ᵀ, A = Σ a ψ'(e) x xᵀ and Γ the autocovariance matrix of
         ψ under ``psi_noise``, so that correlated noise and a periodic pulse are both
-        accounted for; scaled by n/(n − p). Orthonormal columns keep it well conditioned."""
-        n, p = self.design.shape
+        accounted for (the noise the line absorbed from the residuals is given back to the
+        model by ``restore_absorbed``). Orthonormal columns keep it well conditioned."""
+        n = self.design.shape[0]
         q, r = np.linalg.qr(self.design)
         weighted = q * self.prior[:, None]
         influence = np.linalg.pinv(q.T @ (weighted * self.psi_slope[:, None])) @ weighted.T
-        gamma = np.zeros(n)
-        known = min(n, psi_noise.autocovariance.size)
-        gamma[:known] = psi_noise.autocovariance[:known]
+        gamma = _padded(psi_noise.autocovariance, n)
         # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the influence rows.
-        size = 1 << int(np.ceil(np.log2(2 * n)))
+        size = _fft_size(n)
         f = np.fft.rfft(influence, size)
         lags = np.fft.irfft(f[:, None, :] * np.conj(f[None, :, :]), size)
         weights = np.zeros(size)
@@ -99,14 +103,128 @@ class RobustFit:
         white = psi_noise.innovation_variance * (influence @ influence.T)
         floor = float(np.max(np.diag(white) / np.maximum(np.diag(middle), 1e-300)))
         back = np.linalg.inv(r)
-        return back @ (middle * max(1.0, floor)) @ back.T * (n / max(n - p, 1))
+        return back @ (middle * max(1.0, floor)) @ back.T
+
+
+def line_absorption(prior: np.ndarray, lags: int) -> np.ndarray:
+    """The kernel K (lags × n) with which a straight line, fitted with prior weights a to n
+    evenly spaced points, takes noise out of its residuals: the residuals r = (I − P) e,
+    P = q (qᵀ A q)⁻¹ qᵀ A, lack Σ_t (PΓ + ΓPᵀ − PΓPᵀ)_{t,t+l} = Σ_m K(l, m) γ(m) of the
+    lag-l autocovariance summed over t (m = 0..n−1). P = U V has rank 2, so every term is
+    a product of cross-correlations of the columns of U and V, found by FFT."""
+    n = prior.size
+    u, _ = np.linalg.qr(np.column_stack([np.ones(n), np.arange(n) - 0.5 * (n - 1)]))
+    v = np.linalg.solve(u.T @ (u * prior[:, None]), (u * prior[:, None]).T)
+    size = _fft_size(n + lags)  # room for lag l + m without wrap-around
+    fu, fv = np.fft.rfft(u.T, size), np.fft.rfft(v, size)
+
+    def correlations(x, y):  # Σ_t x_i(t) y_j(t + j') for all pairs and lags, lag mod size
+        return np.fft.irfft(np.conj(x)[:, None, :] * y[None, :, :], size)
+
+    cu, cv = correlations(fu, fu), correlations(fv, fv)
+    lag, m = np.arange(lags)[:, None], np.arange(n)[None, :]
+    t = np.arange(n)[None, :]
+
+    def diagonals(rows):  # d(l, j) = Σ_{t in rows(l)} P(t, t + j), lag j mod size
+        masked = np.fft.rfft(u.T[None, :, :] * rows[:, None, :], size)
+        return np.fft.irfft(np.sum(np.conj(masked) * fv[None], axis=1), size)
+
+    # Row t of PΓ pairs with t + l < n; row t + l of ΓPᵀ with t ≥ 0.
+    first, second = diagonals(t < n - lag), diagonals(t >= lag)
+
+    def at(d, j):
+        return np.take_along_axis(d, j % size, axis=1)
+
+    kernel = (
+        at(first, lag - m)
+        + at(first, lag + m)
+        + at(second, -lag - m)
+        + at(second, m - lag)
+        - np.einsum("ijl,ijm->lm", cu[:, :, :lags], cv[:, :, :n] + cv[:, :, (-m[0]) % size])
+    )
+    kernel[:, 0] /= 2  # Γ's main diagonal is one diagonal, not a pair
+    return kernel
+
+
+def restore_absorbed(model: NoiseModel, kernels: Sequence[np.ndarray]) -> NoiseModel:
+    """``model``, fitted to the residuals of line fits with absorption ``kernels``
+    (``line_absorption``), with the noise the lines took up given back.
+
+    Residuals lack the part of the noise the line absorbed, mostly its slow part: their
+    lag-l autocovariance is low by b(γ)(l) = Σ_fits Σ_m K(l, m) γ(m) / Σ_fits (n − l). The
+    AR model inherits that bias through its first p + 1 autocovariances and, extrapolating
+    them, makes the long-run variance that a slope's standard error sums far too small in
+    short windows of correlated noise (the white-noise special case is the familiar
+    n / (n − p)). The AR(p) model whose autocovariances less b equal the measured ones is
+    found by fixed-point iteration (a line absorbs a small share of the noise, so the map
+    contracts); should a step leave the stationary models, the last one is kept.
+    """
+    lags = model.order + 1
+    measured = model.autocovariance[:lags]
+    kernels = [k for k in kernels if k.shape[0] >= lags and k.shape[1] > 2]
+    if not kernels or not measured[0] > 0:
+        return model
+    count = model.autocovariance.size
+    pooled, pairs = np.zeros((lags, count)), np.zeros(lags)
+    for kernel in kernels:
+        known = min(kernel.shape[1], count)
+        pooled[:, :known] += kernel[:lags, :known]
+        pairs += np.maximum(kernel.shape[1] - np.arange(lags), 0)
+    pooled /= np.maximum(pairs, 1)[:, None]
+    current = model
+    for _ in range(RESTORE_ITERATIONS):
+        target = measured + pooled @ current.autocovariance
+        fitted = _levinson(target)
+        if fitted is None:
+            break
+        step = np.max(np.abs(target - current.autocovariance[:lags]))
+        current = _extended(*fitted, target, count)
+        if step <= RESTORE_TOLERANCE * target[0]:
+            break
+    return current
+
+
+def _extended(polynomial: np.ndarray, variance: float, head: np.ndarray, count: int):
+    """The AR model with autocovariances ``head`` = γ(0..p), extended to count lags by the
+    AR recursion γ(l) = −Σ_j a_j γ(l − j)."""
+    p = head.size - 1
+    gamma = np.zeros(count)
+    gamma[: min(count, p + 1)] = head[:count]
+    if count > p + 1 and p > 0:
+        # The filter's state after the outputs γ(p), γ(p − 1), …, γ(1) (what lfiltic gives).
+        state = -np.correlate(polynomial[1:], head[:0:-1], "full")[p - 1 :]
+        gamma[p + 1 :] = lfilter([1.0], polynomial, np.zeros(count - p - 1), zi=state)[0]
+    return NoiseModel(gamma, variance, p)
+
+
+def _padded(gamma: np.ndarray, n: int) -> np.ndarray:
+    """γ(0..n−1), zero beyond what is known."""
+    padded = np.zeros(n)
+    known = min(n, gamma.size)
+    padded[:known] = gamma[:known]
+    return padded
+
+
+def _fft_size(n: int) -> int:
+    """A power of two with room for all lags of n points without wrap-around."""
+    return 1 << int(np.ceil(np.log2(2 * n)))
+
+
+def median(values: np.ndarray) -> float:
+    """The median of finite values, by partial sorting (np.median costs several times more
+    on the short arrays the fits see, many times per recording)."""
+    half = values.size // 2
+    if values.size % 2:
+        return float(np.partition(values, half)[half])
+    lower, upper = np.partition(values, (half - 1, half))[half - 1 : half + 1]
+    return 0.5 * float(lower + upper)
 
 
 def robust_scale(residuals: np.ndarray) -> float:
     """Normalised median absolute deviation: σ for Gaussian residuals."""
     if residuals.size == 0:
         return 0.0
-    return MAD_TO_SIGMA * float(np.median(np.abs(residuals - np.median(residuals))))
+    return MAD_TO_SIGMA * median(np.abs(residuals - median(residuals)))
 
 
 def robust_fit(
@@ -147,13 +265,15 @@ def robust_fit(
         psi=weights * residuals,
         psi_slope=slopes,
         kept_residuals=np.where(kept, residuals, 0.0),
+        residuals=residuals,
+        outlying=~kept,
     )
 
 
-def noise_model(segments: Sequence[np.ndarray], max_order: int) -> NoiseModel:
-    """The BIC-best AR(p) model, p ≤ ``max_order``, of one or more stretches of the same
-    stationary process, fitted by Burg's method over all of them at once (less biased than
-    Yule–Walker for strongly correlated wander, and always stationary)."""
+def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int = 0) -> NoiseModel:
+    """The BIC-best AR(p) model, ``min_order`` ≤ p ≤ ``max_order``, of one or more stretches
+    of the same stationary process, fitted by Burg's method over all of them at once (less
+    biased than Yule–Walker for strongly correlated wander, and always stationary)."""
     parts = [s - np.mean(s) for s in segments if s.size > 1]
     if not parts:
         return NoiseModel(np.zeros(1), 0.0)
@@ -163,30 +283,51 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int) -> NoiseModel:
     # stretch pair with a predecessor of the same stretch.
     position = np.concatenate([np.arange(p.size) for p in parts])
     order = int(max(0, min(max_order, min(p.size for p in parts) // POINTS_PER_AR_TERM)))
+    lowest = min(min_order, order)
     polynomial = np.ones(1)
     variance = float(x @ x / n)
-    best = (n * np.log(max(variance, 1e-300)), polynomial, variance)
+    best = (n * math.log(max(variance, 1e-300)) if lowest == 0 else math.inf, polynomial, variance)
     forward, backward = x.copy(), x.copy()
     for k in range(1, order + 1):
-        valid = position >= k
-        f = forward[valid]
-        b = np.concatenate([[0.0], backward[:-1]])[valid]  # the predecessor's backward error
-        reflection = -2 * (f @ b) / max(f @ f + b @ b, 1e-300)
-        extended = np.concatenate([polynomial, [0.0]])
+        valid = np.flatnonzero(position >= k)
+        f, b = forward[valid], backward[valid - 1]  # b: the predecessor's backward error
+        reflection = -2 * float(f @ b) / max(float(f @ f + b @ b), 1e-300)
+        extended = np.append(polynomial, 0.0)
         polynomial = extended + reflection * extended[::-1]
         variance *= 1 - reflection**2
         forward[valid], backward[valid] = f + reflection * b, b + reflection * f
-        bic = n * np.log(max(variance, 1e-300)) + k * np.log(n)
-        if bic < best[0]:
+        bic = n * math.log(max(variance, 1e-300)) + k * math.log(n)
+        if k >= lowest and bic < best[0]:
             best = (bic, polynomial, variance)
     _, polynomial, variance = best
-    # γ(l) = σ² Σ_j h_j h_{j+l} over the impulse response h of 1/A(z), long enough to decay.
-    count = max(p.size for p in parts)
+    return _ar_model(polynomial, variance, max(p.size for p in parts))
+
+
+def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel:
+    """γ(0..count−1) of the AR process A(z) x = ε with Var ε = ``variance``:
+    γ(l) = σ² Σ_j h_j h_{j+l} over the impulse response h of 1/A(z), long enough to decay."""
     length = IMPULSE_FACTOR * (count + 1)
     impulse = lfilter([1.0], polynomial, np.eye(1, length).ravel())
-    size = 1 << int(np.ceil(np.log2(2 * length)))
+    size = _fft_size(length)
     spectrum = np.fft.rfft(impulse, size)
-    return NoiseModel(variance * np.fft.irfft(np.abs(spectrum) ** 2, size)[:count], variance)
+    gamma = variance * np.fft.irfft(np.abs(spectrum) ** 2, size)[:count]
+    return NoiseModel(gamma, variance, polynomial.size - 1)
+
+
+def _levinson(gamma: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The AR(p) polynomial and innovation variance whose autocovariances are γ(0..p)
+    (Levinson–Durbin); None when they are no stationary process's."""
+    polynomial, variance = np.ones(1), float(gamma[0])
+    if not variance > 0:
+        return None
+    for k in range(1, gamma.size):
+        reflection = -float(polynomial @ gamma[k:0:-1]) / variance
+        if abs(reflection) >= 1:
+            return None
+        extended = np.concatenate([polynomial, [0.0]])
+        polynomial = extended + reflection * extended[::-1]
+        variance *= 1 - reflection**2
+    return polynomial, variance
 
 
 def _irls(design, y, beta, weight_of, tolerance):

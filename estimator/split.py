@@ -7,7 +7,9 @@ the undrained drop ΔC_u, and −slope × hold duration is the drained change
 ΔC_d. Standard errors come from the sandwich of the robust fit under an
 autoregressive model of the residuals (regression.py), because pulse and
 gauge noise are correlated in time; ``split_holds`` pools that model over all
-holds of a recording, which makes the standard errors much steadier.
+holds of a recording, which makes the standard errors much steadier, and gives
+back to it the slow noise that the fitted lines absorbed. The recording is
+averaged into bins once for all holds.
 """
 
 from __future__ import annotations
@@ -15,14 +17,26 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from scipy.ndimage import median_filter
 from scipy.signal.windows import tukey
 
 from estimator.binning import bin_means, bin_width_s
 from estimator.cycles import Hold
 from estimator.errors import AnalysisError
-from estimator.regression import NoiseModel, RobustFit, noise_model, robust_fit, robust_scale
+from estimator.regression import (
+    TUKEY_C,
+    NoiseModel,
+    RobustFit,
+    line_absorption,
+    median,
+    noise_model,
+    restore_absorbed,
+    robust_fit,
+    robust_scale,
+)
 
 TRANSIENT_S = 20.0  # the undrained transient lasts a few seconds; skip at least this much
 TRANSIENT_FRACTION = 0.2  # ... or this share of a long hold
@@ -32,9 +46,11 @@ MIN_FIT_BINS = 10
 BASELINE_S = 15.0  # pre-load window, ending BASELINE_MARGIN_S before the ramp
 BASELINE_MARGIN_S = 1.0
 CORRELATION_S = 10.0  # residual correlation modelled this far apart (pulse, wander, breathing)
+MIN_CORRELATION_S = 3.0  # ... and at least this far, even where the fit residuals hide it
 TAPER = 0.5  # share of the creep fit window in cosine fade-in and fade-out
 CREEP_Z = 3.5  # |slope| / SE needed to call a slope creep (the SE itself is estimated)
 MIN_HOLD_S = 60.0
+ARTEFACT_WINDOW_S = 5.0  # an artefact stands out from the residuals this long around it
 NOISE_SAMPLES = 1024
 BASELINE_OUTLIER = 4.0  # robust scales from the median: beyond, a baseline point is a spike
 RESOLUTION_M = 1e-6  # below any strain gauge's resolution: never an outlier
@@ -76,8 +92,10 @@ class HoldSplit:
 def split_hold(t_s: np.ndarray, circumference_m: np.ndarray, hold: Hold) -> HoldSplit:
     """Split ``hold`` of the curve C(t) (METHOD.md section 5); AnalysisError when too little
     of the hold remains after the transient or there is no baseline before inflation."""
-    prepared = _prepare(t_s, circumference_m, hold, bin_width_s(t_s))
-    return _finish(prepared, *_noise_models([prepared]))
+    (split,) = split_holds(t_s, circumference_m, [hold])
+    if isinstance(split, AnalysisError):
+        raise split
+    return split
 
 
 def split_holds(
@@ -86,15 +104,33 @@ def split_holds(
     """Split every hold of one recording, with the noise model pooled over all of them (one
     gauge, one noise process: far steadier standard errors than hold by hold). Each entry
     is the split, or the AnalysisError that says why that hold cannot be split."""
-    prepared: list[_Prepared | AnalysisError] = []
     width = bin_width_s(t_s)
+    binned = _binned_span(t_s, circumference_m, holds, width)
+    prepared: list[_Prepared | AnalysisError] = []
     for hold in holds:
         try:
-            prepared.append(_prepare(t_s, circumference_m, hold, width))
+            prepared.append(_prepare(t_s, circumference_m, binned, hold, width))
         except AnalysisError as error:
             prepared.append(error)
     models = _noise_models([p for p in prepared if isinstance(p, _Prepared)])
     return [p if isinstance(p, AnalysisError) else _finish(p, *models) for p in prepared]
+
+
+def _window_start_s(hold: Hold) -> float:
+    """Start of the samples a hold's split looks at: its pre-load baseline window."""
+    return hold.t_inflate_s - BASELINE_MARGIN_S - BASELINE_S
+
+
+def _binned_span(
+    t_s: np.ndarray, circumference_m: np.ndarray, holds: Sequence[Hold], width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bin means of C(t) over the span all holds look at, in one pass for all of them."""
+    if not holds:
+        return t_s[:0], circumference_m[:0]
+    span = [min(_window_start_s(h) for h in holds), max(h.t_end_s for h in holds)]
+    lo, hi = np.searchsorted(t_s, span, side="right")
+    t, (c,) = bin_means(t_s[lo:hi], width, circumference_m[lo:hi])
+    return t, c
 
 
 @dataclass(frozen=True)
@@ -111,9 +147,12 @@ class _Prepared:
     fit_start_s: float
     fit_end_s: float
     lags: int
+    least_lags: int
+    artefacts: int
 
 
-def _prepare(t_s, circumference_m, hold: Hold, width: float) -> _Prepared:
+def _prepare(t_s, circumference_m, binned, hold: Hold, width: float) -> _Prepared:
+    """The fits of one hold from the raw samples and the bin means ``binned`` = (t, C)."""
     name = f"cycle {hold.index + 1} ({hold.pressure_mmhg:.0f} mmHg)"
     fit_start = hold.t_plateau_s + max(TRANSIENT_S, TRANSIENT_FRACTION * hold.hold_s)
     fit_end = hold.t_release_s - (0.0 if hold.truncated else RELEASE_MARGIN_S)
@@ -123,24 +162,20 @@ def _prepare(t_s, circumference_m, hold: Hold, width: float) -> _Prepared:
             f"{TRANSIENT_S + MIN_FIT_S + RELEASE_MARGIN_S:.0f} s are needed to fit the creep "
             "after the undrained transient"
         )
-    base_end = hold.t_inflate_s - BASELINE_MARGIN_S
-    lo, hi = np.searchsorted(t_s, [base_end - BASELINE_S, hold.t_end_s], side="right")
-    t_raw, c_raw = t_s[lo:hi], circumference_m[lo:hi]
-    t, (c,) = bin_means(t_raw, width, c_raw)
+    lo, hi = np.searchsorted(binned[0], [_window_start_s(hold), hold.t_end_s], side="right")
+    t, c = binned[0][lo:hi], binned[1][lo:hi]
 
     in_fit = (t >= fit_start) & (t <= fit_end)
     if np.count_nonzero(in_fit) < MIN_FIT_BINS:
         raise AnalysisError(f"{name}: too few samples between {fit_start:.0f} and {fit_end:.0f} s")
     design = np.column_stack([np.ones(np.count_nonzero(in_fit)), t[in_fit] - hold.t_plateau_s])
-    creep = robust_fit(
-        design, c[in_fit], taper=tukey(design.shape[0], TAPER), min_scale=RESOLUTION_M
-    )
+    creep = robust_fit(design, c[in_fit], taper=_taper(design.shape[0]), min_scale=RESOLUTION_M)
     intercept, slope = creep.coefficients
     # The raw noise scale, from at most NOISE_SAMPLES evenly spread samples of the window.
-    first, last = np.searchsorted(t_raw, [fit_start, fit_end])
+    first, last = np.searchsorted(t_s, [fit_start, fit_end])
     raw = slice(first, last, max(1, (last - first) // NOISE_SAMPLES))
-    line = intercept + slope * (t_raw[raw] - hold.t_plateau_s)
-    baseline, points, drift = _baseline(t, c, t_raw, c_raw, hold, name)
+    line = intercept + slope * (t_s[raw] - hold.t_plateau_s)
+    baseline, points, drift = _baseline(t, c, t_s, circumference_m, hold, name)
     return _Prepared(
         hold=hold,
         creep=creep,
@@ -148,21 +183,53 @@ def _prepare(t_s, circumference_m, hold: Hold, width: float) -> _Prepared:
         baseline_points=points,
         drift=drift,
         pause_end=_pause_end(t, c, hold),
-        noise_m=robust_scale(c_raw[raw] - line),
+        noise_m=robust_scale(circumference_m[raw] - line),
         fit_start_s=fit_start,
         fit_end_s=fit_end,
         lags=math.ceil(CORRELATION_S / width),
+        least_lags=math.ceil(MIN_CORRELATION_S / width),
+        artefacts=_artefacts(creep, width),
     )
+
+
+def _artefacts(fit: RobustFit, width: float) -> int:
+    """How many of the points the fit left out stand out from their neighbours, as motion
+    artefacts do. Points that a smooth curvature of the creep leaves far from the straight
+    line (a noise-free curve's residual scale is tiny) follow their neighbours: not counted."""
+    if not fit.rejected:
+        return 0
+    size = 2 * round(ARTEFACT_WINDOW_S / width / 2) + 1
+    departure = fit.residuals - median_filter(fit.residuals, size=size, mode="nearest")
+    scale = max(robust_scale(departure), RESOLUTION_M)
+    return int(np.count_nonzero(fit.outlying & (np.abs(departure) > TUKEY_C * scale)))
+
+
+@lru_cache(maxsize=64)
+def _absorption(points: int, lags: int) -> np.ndarray:
+    """How the creep line of ``points`` bins takes noise out of its residuals (bins are
+    evenly spaced but for rare gaps; computed once per length)."""
+    kernel = line_absorption(_taper(points), lags)
+    kernel.flags.writeable = False
+    return kernel
+
+
+@lru_cache(maxsize=64)
+def _taper(points: int) -> np.ndarray:
+    """The fit's prior weights (holds of one protocol share their length: computed once)."""
+    weights = tukey(points, TAPER)
+    weights.flags.writeable = False
+    return weights
 
 
 def _noise_models(prepared: Sequence[_Prepared]) -> tuple[NoiseModel, NoiseModel]:
     """AR models of the creep fits' ψ(e) (for the sandwich) and of their residuals (for the
     baseline), pooled over the holds."""
     lags = max((p.lags for p in prepared), default=0)
-    return (
-        noise_model([p.creep.psi for p in prepared], lags),
-        noise_model([p.creep.kept_residuals for p in prepared], lags),
-    )
+    least = max((p.least_lags for p in prepared), default=0)
+    kernels = [_absorption(p.creep.design.shape[0], lags + 1) for p in prepared]
+    psi = noise_model([p.creep.psi for p in prepared], lags, least)
+    residuals = noise_model([p.creep.kept_residuals for p in prepared], lags, least)
+    return restore_absorbed(psi, kernels), restore_absorbed(residuals, kernels)
 
 
 def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> HoldSplit:
@@ -186,7 +253,7 @@ def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> 
             slope,
             slope_se,
             _trend(p.drift, residual_noise),
-            p.creep.rejected,
+            p.artefacts,
             _trend(p.pause_end, residual_noise),
         ),
         delta_c_undrained_se_m=math.sqrt(
@@ -205,20 +272,20 @@ def _trend(window, noise: NoiseModel) -> tuple[float, float] | None:
     return slope, math.sqrt(noise.variance_of_slope(t))
 
 
-def _baseline(t, c, t_raw, c_raw, hold, name) -> tuple[float, int, tuple | None]:
+def _baseline(t, c, t_s, circumference_m, hold, name) -> tuple[float, int, tuple | None]:
     """Pre-load level (robust to a spike), the number of averaged points it rests on, and
     the window before inflation (for the drift). Without BASELINE_S of data before the
     ramp (a simulated curve that starts loading at once), the samples up to the ramp start
     serve."""
     window = t <= hold.t_inflate_s - BASELINE_MARGIN_S
     if np.count_nonzero(window) < 3:
-        early = t_raw <= hold.t_inflate_s
-        if not early.any():
+        early = slice(*np.searchsorted(t_s, [_window_start_s(hold), hold.t_inflate_s], "right"))
+        if early.start >= early.stop:
             raise AnalysisError(f"{name}: the recording has no samples before the inflation")
-        return float(np.median(c_raw[early])), 1, None
+        return median(circumference_m[early]), 1, None
     tb, cb = t[window], c[window]
     # The mean of the points near the median: as efficient as the mean, as safe as the median.
-    centre = np.median(cb)
+    centre = median(cb)
     near = np.abs(cb - centre) <= max(BASELINE_OUTLIER * robust_scale(cb), RESOLUTION_M)
     return float(np.mean(cb[near])), int(np.count_nonzero(near)), (tb, cb)
 
@@ -238,7 +305,7 @@ def _significant(trend, limit: float) -> bool:
     return trend is not None and abs(trend[0]) > limit and abs(trend[0]) >= CREEP_Z * trend[1]
 
 
-def _flags(hold, slope, slope_se, drift, rejected, pause_end) -> tuple[str, ...]:
+def _flags(hold, slope, slope_se, drift, artefacts, pause_end) -> tuple[str, ...]:
     """Plain-language quality flags of one hold."""
     flags = []
     if hold.truncated:
@@ -258,6 +325,8 @@ def _flags(hold, slope, slope_se, drift, rejected, pause_end) -> tuple[str, ...]
         flags.append(
             f"circumference rises during the hold ({slope * MM_PER_MIN:+.3f} mm/min): not creep"
         )
-    if rejected:
-        flags.append(f"{rejected} outlying averaged points (motion artefacts?) left out of the fit")
+    if artefacts:
+        flags.append(
+            f"{artefacts} outlying averaged points (motion artefacts?) left out of the fit"
+        )
     return tuple(flags)

@@ -15,10 +15,13 @@ are combined:
 R_0 + δ is capped at 90 % of the way from R_0 to the loaded radius r_e: a core
 reaching the loaded surface would make every modulus possible.
 
-The noise part rests on estimated standard errors: on synthetic recordings
-with pulse, white noise and correlated wander, the noise-only intervals
-contained the truth about 90 % of the time for 180-s holds (nominal 95 %),
-and about 80 % for 60-s holds sampled at 5 Hz.
+The noise part rests on estimated standard errors, whose noise model gives
+back what the creep line absorbed of the correlated noise (regression.py,
+``restore_absorbed``): on synthetic recordings with pulse, white noise and
+correlated wander, the noise-only intervals contained the truth 94 % of the
+time for 180-s holds at 10 Hz and 120-s holds at 100 Hz (nominal 95 %), 92 %
+for 100-s holds at 37 Hz and 89 % for 60-s holds at 5 Hz, where the noise
+model rests on few effectively independent points.
 """
 
 from __future__ import annotations

@@ -11,6 +11,13 @@ def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
 
 
+def indices(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """The indices inside the runs [start, stop), in order: no pass over all samples when the
+    runs are few and short."""
+    lengths = stops - starts
+    return np.repeat(stops - np.cumsum(lengths), lengths) + np.arange(int(lengths.sum()))
+
+
 def covered(starts: np.ndarray, stops: np.ndarray, size: int) -> np.ndarray:
     """Boolean mask of the samples inside disjoint, sorted runs [start, stop)."""
     marks = np.zeros(size + 1, dtype=np.int8)

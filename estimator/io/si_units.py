@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from estimator.binning import sample_spacing_s
 from estimator.errors import RecordingError
 from estimator.units import M_PER_CM, M_PER_MM, PA_PER_KPA, PA_PER_MMHG
 
@@ -118,11 +119,10 @@ def percent_change_m(values_pct: np.ndarray, column: str, initial_mm: float | No
 def check_sampling(t_s: np.ndarray, column: str, unit: str, *, assumed: bool = False) -> None:
     """Refuse a time axis whose sampling rate no plethysmograph has (a wrong time unit).
 
-    The rate is the median over ~10 000 evenly spread steps between neighbours,
-    so that pauses between joined blocks do not count.
+    The rate is that of the median of evenly spread steps between neighbours, so that
+    pauses between joined blocks do not count.
     """
-    stride = max(1, (t_s.size - 1) // 10_000)
-    step = float(np.median(t_s[1::stride] - t_s[:-1:stride]))
+    step = sample_spacing_s(t_s)
     rate = 1.0 / step if step > 0 else float("inf")
     low, high = ASSUMED_SECONDS_HZ_RANGE if assumed else SAMPLING_HZ_RANGE
     if not low <= rate <= high:

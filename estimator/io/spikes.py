@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimator.io.runs import covered
+from estimator.io.runs import indices
 
 RISE_S = 0.05  # a motion artefact rises within this time
 MAX_SPIKE_S = 0.5  # and is back within this time
@@ -92,7 +92,7 @@ def repair_spikes(t_s: np.ndarray, c_m: np.ndarray) -> tuple[np.ndarray, list[st
     if not is_spike.any():
         return c_m, []
     start, stop = start[is_spike], stop[is_spike]
-    replaced = covered(start + 1, stop, c_m.size)
+    replaced = indices(start + 1, stop)
     knots_t = np.column_stack((t_s[start], t_s[stop])).ravel()
     knots_c = np.column_stack((before[is_spike], after[is_spike])).ravel()
     repaired = c_m.copy()

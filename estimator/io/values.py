@@ -26,6 +26,8 @@ def _text_cells(series: pd.Series) -> pd.Series:
 
 def _reject_infinite(values: np.ndarray, header: ColumnHeader, rows: RowLocator) -> np.ndarray:
     """``values`` unchanged, or an error at the first infinite one ("inf", "1e999")."""
+    if np.isfinite(np.sum(values)):  # the usual case: one pass, no temporary array
+        return values
     infinite = np.isinf(values)
     if infinite.any():
         row = _first_row(infinite)

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.linalg import toeplitz
 from scipy.signal import lfilter
+from scipy.signal.windows import tukey
 
-from estimator.regression import noise_model, robust_fit
+from estimator.regression import line_absorption, noise_model, restore_absorbed, robust_fit
 
 
 def _design(n):
@@ -72,3 +74,56 @@ def test_slope_standard_errors_are_calibrated_under_correlated_noise():
         z.append((fit.coefficients[1] - 1e-4) / se)
     coverage = np.mean(np.abs(z) < 1.96)
     assert 0.9 <= coverage <= 0.99
+
+
+@settings(max_examples=15)
+@given(n=st.integers(8, 120), lags=st.integers(1, 12), rho=st.floats(-0.9, 0.95))
+def test_the_absorption_kernel_is_what_a_tapered_line_takes_out_of_the_noise(n, lags, rho):
+    # Against the n × n matrices themselves: Σ_t (PΓ + ΓPᵀ − PΓPᵀ)_{t,t+l}.
+    prior = tukey(n, 0.5) + 0.01
+    design = np.column_stack([np.ones(n), np.arange(n)])
+    weighted = design * prior[:, None]
+    hat = design @ np.linalg.solve(design.T @ weighted, weighted.T)
+    gamma = rho ** np.arange(n)
+    big = toeplitz(gamma)
+    lost = hat @ big + big @ hat.T - hat @ big @ hat.T
+    lags = min(lags, n)
+    expected = [np.trace(lost, offset=lag) for lag in range(lags)]
+    assert line_absorption(prior, lags) @ gamma == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def _short_fit_z(rng, restore: bool, points: int = 120) -> float:
+    """(slope − truth) / SE of one of three tapered line fits to AR(1) + white noise, the
+    noise model pooled over the three."""
+    t, design = _design(points)
+    fits = [
+        robust_fit(
+            design,
+            1e-4 * t + _ar1(rng, t.size, 0.8, 0.02) + 0.01 * rng.standard_normal(t.size),
+            taper=tukey(t.size, 0.5),
+        )
+        for _ in range(3)
+    ]
+    model = noise_model([f.psi for f in fits], 12, 6)
+    if restore:
+        model = restore_absorbed(model, [line_absorption(tukey(t.size, 0.5), 13)] * 3)
+    fit = fits[0]
+    return (fit.coefficients[1] - 1e-4) / np.sqrt(fit.covariance(model)[1, 1])
+
+
+def test_giving_back_the_absorbed_noise_calibrates_short_windows():
+    # Short windows of slow noise: the residuals lack much of it, and so would the SE.
+    raw = [_short_fit_z(np.random.default_rng(seed), False) for seed in range(300)]
+    restored = [_short_fit_z(np.random.default_rng(seed), True) for seed in range(300)]
+    assert np.mean(np.abs(raw) < 1.96) < 0.9
+    assert 0.92 <= np.mean(np.abs(restored) < 1.96) <= 0.98
+
+
+def test_white_noise_needs_only_the_degrees_of_freedom_back():
+    rng = np.random.default_rng(8)
+    t, design = _design(40)
+    fits = [robust_fit(design, rng.standard_normal(t.size)) for _ in range(200)]
+    model = noise_model([f.psi for f in fits], 0)
+    restored = restore_absorbed(model, [line_absorption(np.ones(t.size), 1)] * len(fits))
+    # The residuals of a line through n points keep (n − 2)/n of the variance.
+    assert restored.autocovariance[0] == pytest.approx(model.autocovariance[0] * 40 / 38, rel=1e-3)

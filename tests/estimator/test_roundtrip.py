@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from hypothesis import given, settings
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from estimator.analysis import AnalysisParams, analyze
 from estimator.synthetic import cycle_truths, synthesize
@@ -72,6 +74,21 @@ def test_permeability_is_recovered_where_creep_stands_out_from_noise(params):
     assert abs(estimate.k_m2 - params.permeability_m2) <= (
         0.05 * params.permeability_m2 + 1.5 * noise_half_width
     )
+
+
+@settings(max_examples=20)
+@given(st.data())
+def test_permeability_is_within_5_percent_where_creep_is_50_times_its_uncertainty(data):
+    # Permeable tissue, so that most drawn cases creep far above their noise.
+    permeability = 10 ** data.draw(st.floats(-13.5, -12.0), label="log10 k")
+    params = data.draw(demo_parameters(permeability=permeability), label="params")
+    result = analyze(synthesize(params), params.geometry, PROTOCOL)
+    estimate = result.result
+    assume(estimate.k_cycle is not None)
+    truth = cycle_truths(params)[estimate.k_cycle]
+    assume(-truth.slope_m_per_s >= 50 * result.cycles[estimate.k_cycle].split.slope_se_m_per_s)
+    assert estimate.k_m2 == pytest.approx(params.permeability_m2, rel=0.05)
+    assert estimate.mu_pa == pytest.approx(params.shear_modulus_kpa * 1e3, rel=0.03)
 
 
 @settings(max_examples=15)

@@ -81,3 +81,38 @@ def test_gaps_in_the_recording_do_not_disturb_the_split():
     split = split_hold(t[keep], c[keep], hold)
     assert split.delta_c_undrained_m == pytest.approx(0.02, rel=1e-6)
     assert split.slope_m_per_s == pytest.approx(-1e-5, rel=1e-6)
+
+
+def _curved_creep(t, *, t_inflate=30.0, ramp_s=5.0, hold_s=180.0, tau_s=30.0):
+    """A noise-free curve whose creep slows down (as the poroelastic creep does): the
+    straight creep line leaves its early, steep part far from the line."""
+    t_plateau = t_inflate + ramp_s
+    loading = np.clip((t - t_inflate) / ramp_s, 0, 1)
+    creep = 3e-3 * (1 - np.exp(-np.clip(t - t_plateau, 0, hold_s) / tau_s))
+    return 0.55 - 0.02 * loading - creep
+
+
+CURVED_HOLD = Hold(0, 6666.1, 30.0, 35.0, 215.0, 259.9)
+
+
+@pytest.mark.parametrize("tau_s", [30.0, 80.0, 300.0])
+def test_a_smoothly_curved_creep_is_not_taken_for_motion_artefacts(tau_s):
+    # At τ = 30 s the biweight leaves the steep start of the creep out of the line; those
+    # points follow their neighbours, so they are no artefact.
+    t = np.arange(0.0, 260.0, 0.1)
+    split = split_hold(t, _curved_creep(t, tau_s=tau_s), CURVED_HOLD)
+    assert split.flags == ()
+
+
+def test_spikes_on_a_smoothly_curved_creep_are_flagged_as_motion_artefacts():
+    t = np.arange(0.0, 260.0, 0.1)
+    clean = _curved_creep(t)
+    spiky = clean.copy()
+    for start in (100.0, 150.0):  # two 0.3-s, 5-mm motion spikes in the fit window
+        spiky[(t >= start) & (t < start + 0.3)] += 5e-3
+    split = split_hold(t, spiky, CURVED_HOLD)
+    reference = split_hold(t, clean, CURVED_HOLD)
+    flagged = [f for f in split.flags if "motion artefacts" in f]
+    assert len(flagged) == 1
+    assert 2 <= int(flagged[0].split()[0]) <= 4  # each spike touches one or two 0.5-s bins
+    assert split.slope_m_per_s == pytest.approx(reference.slope_m_per_s, rel=0.02)

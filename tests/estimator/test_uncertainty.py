@@ -14,7 +14,7 @@ from estimator.uncertainty import permeability_interval
 # interval cover it.
 NOISE_ONLY = AnalysisParams(r0_uncertainty_mm=0.0, m_range=(0.3, 0.3))
 NOISY = DemoParameters(sampling_hz=10.0, spikes=0, drift_mm_per_min=0.0, noise_mm=0.03)
-REPEATS = 40
+SEEDS = 100  # three holds each: 300 intervals, so that ±0.03 is about two binomial SDs
 
 
 def _k_interval(cycle, params, analysis):
@@ -32,10 +32,11 @@ def _k_interval(cycle, params, analysis):
     )
 
 
-def test_intervals_cover_the_truth_at_about_the_nominal_rate():
+def _coverage(base: DemoParameters) -> tuple[float, float]:
+    """Shares of the noise-only 95 % intervals of μ and k that contain the truth."""
     mu_hits = k_hits = total = 0
-    for seed in range(REPEATS):
-        params = dataclasses.replace(NOISY, seed=seed)
+    for seed in range(SEEDS):
+        params = dataclasses.replace(base, seed=seed)
         result = analyze(synthesize(params), params.geometry, NOISE_ONLY)
         for cycle in result.cycles:
             low, high = cycle.mu_ci95_pa
@@ -43,9 +44,23 @@ def test_intervals_cover_the_truth_at_about_the_nominal_rate():
             low, high = _k_interval(cycle, params, NOISE_ONLY)
             k_hits += low <= params.permeability_m2 <= high
             total += 1
-    # 95 % nominal; the tolerance allows for 120 draws and an estimated noise model.
-    assert 0.85 <= mu_hits / total <= 1.0
-    assert 0.85 <= k_hits / total <= 1.0
+    return mu_hits / total, k_hits / total
+
+
+@pytest.mark.parametrize(("sampling_hz", "hold_s"), [(10.0, 180.0), (100.0, 120.0)])
+def test_intervals_cover_the_truth_at_the_nominal_rate(sampling_hz, hold_s):
+    mu, k = _coverage(dataclasses.replace(NOISY, sampling_hz=sampling_hz, hold_s=hold_s))
+    assert 0.92 <= mu <= 0.98
+    assert 0.92 <= k <= 0.98
+
+
+@pytest.mark.parametrize(("sampling_hz", "hold_s"), [(5.0, 60.0), (37.0, 100.0)])
+def test_short_holds_cover_the_truth_nearly_at_the_nominal_rate(sampling_hz, hold_s):
+    # A 60-s hold leaves 39 s, 65 bins, for its creep fit: the noise model rests on few
+    # effectively independent points, and its own error widens the spread of the estimates.
+    mu, k = _coverage(dataclasses.replace(NOISY, sampling_hz=sampling_hz, hold_s=hold_s))
+    assert 0.87 <= mu <= 0.98
+    assert 0.87 <= k <= 0.98
 
 
 def test_intervals_widen_with_noise():
