@@ -2,10 +2,14 @@
 # (`chamberlab worker`) and the one-shot migration (`chamberlab migrate`).
 FROM python:3.11-slim
 
+# Everything the service writes goes under /data (the code directory is
+# read-only to the service user), also the embedded SQLite database of a bare
+# `docker run`; docker-compose.yml sets PostgreSQL and Redis instead.
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    CHAMBERLAB_DATA_DIR=/data
+    CHAMBERLAB_DATA_DIR=/data \
+    CHAMBERLAB_DATABASE_URL=sqlite:////data/chamberlab.db
 
 WORKDIR /srv/chamberlab
 COPY . .

@@ -1,11 +1,12 @@
 # Production-like deployment: PostgreSQL, Redis, a one-shot migration, the API
-# and a worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) in the
-# environment or in a .env file beside this file:  docker compose up -d
+# and a worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) and
+# CHAMBERLAB_DB_PASSWORD (URL-safe characters) in the environment or in a .env
+# file beside this file, then:  docker compose up -d --build
 name: chamberlab
 
 x-chamberlab-env: &chamberlab-env
   CHAMBERLAB_ENV: production
-  CHAMBERLAB_DATABASE_URL: postgresql+psycopg://chamberlab:chamberlab@postgres:5432/chamberlab
+  CHAMBERLAB_DATABASE_URL: postgresql+psycopg://chamberlab:${CHAMBERLAB_DB_PASSWORD:?set CHAMBERLAB_DB_PASSWORD}@postgres:5432/chamberlab
   CHAMBERLAB_REDIS_URL: redis://redis:6379/0
   CHAMBERLAB_DATA_DIR: /data
   CHAMBERLAB_SECRET_KEY: ${CHAMBERLAB_SECRET_KEY:?set CHAMBERLAB_SECRET_KEY (32+ characters)}
@@ -15,7 +16,7 @@ services:
     image: postgres:16
     environment:
       POSTGRES_USER: chamberlab
-      POSTGRES_PASSWORD: chamberlab
+      POSTGRES_PASSWORD: ${CHAMBERLAB_DB_PASSWORD:?set CHAMBERLAB_DB_PASSWORD}
       POSTGRES_DB: chamberlab
     volumes:
       - pgdata:/var/lib/postgresql/data
@@ -50,6 +51,7 @@ services:
     restart: "no"
 
   api:
+    build: .
     image: chamberlab:latest
     command: ["chamberlab", "serve", "--host", "0.0.0.0", "--port", "8000"]
     environment: *chamberlab-env
@@ -75,6 +77,7 @@ services:
     restart: unless-stopped
 
   worker:
+    build: .
     image: chamberlab:latest
     # One worker runs the sweeper; add more with `--no-sweeper`.
     command: ["chamberlab", "worker", "--concurrency", "2"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.core.config import ConfigurationError
+from app.core.errors import ConfigurationError
 
 USER_ERRORS: tuple[type[Exception], ...] = (ConfigurationError,)
 
@@ -49,21 +49,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     worker.set_defaults(handler=worker_command)
 
 
-def ensure_sqlite_directory(database_url: str) -> None:
-    from sqlalchemy.engine import make_url
-
-    database = make_url(database_url).database
-    if database and database != ":memory:":
-        Path(database).parent.mkdir(parents=True, exist_ok=True)
-
-
 def migrate_command(_args: argparse.Namespace) -> int:
     from app.core.config import get_settings
-    from app.core.migrate import upgrade_database
+    from app.core.migrate import ensure_sqlite_directory, upgrade_database
 
     settings = get_settings()
-    if settings.is_sqlite:
-        ensure_sqlite_directory(settings.database_url)
+    ensure_sqlite_directory(settings.database_url)
     upgrade_database(settings.database_url)
     print("database schema is up to date")
     return 0
@@ -73,18 +64,16 @@ def serve_command(args: argparse.Namespace) -> int:
     import uvicorn
 
     from app.core.config import get_settings
-    from app.core.migrate import upgrade_database
+    from app.core.migrate import prepare_database
     from app.demo.seed import print_demo_credentials, seed_demo_clinic
     from app.jobs.dispatcher import app_dispatcher
     from app.main import create_app
 
     settings = get_settings()
-    if settings.is_sqlite:
-        ensure_sqlite_directory(settings.database_url)
-        upgrade_database(settings.database_url)
+    prepare_database(settings)
     app = create_app(settings)
     dispatcher = app_dispatcher(app)
-    if settings.is_embedded and settings.seed_demo:
+    if settings.seeds_demo_clinic:
         dispatcher.dispatch(seed_demo_clinic(settings))
         print_demo_credentials()
     print(f"chamberlab serving on http://{args.host}:{args.port}  (API docs: /api/v1/docs)")
@@ -97,10 +86,13 @@ def serve_command(args: argparse.Namespace) -> int:
 
 def worker_command(args: argparse.Namespace) -> int:
     from app.core.config import get_settings
+    from app.core.migrate import prepare_database
     from worker.queues import QueueSettings
 
     settings = get_settings()
     from worker.tasks import app as celery  # refuses to build without CHAMBERLAB_REDIS_URL
+
+    prepare_database(settings)
 
     queues = QueueSettings()
     argv = [

@@ -11,7 +11,8 @@ from __future__ import annotations
 from celery import Celery
 from kombu import Queue
 
-from app.core.config import ConfigurationError, Settings
+from app.core.config import Settings
+from app.core.errors import ConfigurationError
 from worker.queues import ANALYSIS_TASK, SWEEP_TASK, QueueSettings
 
 # Unacknowledged messages are redelivered only this long after the hard time limit.

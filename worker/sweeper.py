@@ -4,7 +4,8 @@ A run still "running" long after the time limit has lost its worker (a
 killed process, a lost machine) and goes back to the queue; a run "queued"
 but never handed to a queue (the enqueue failed after the commit) is sent.
 Sending twice is harmless, because the job claims its run before working.
-Raw files whose recording was deleted with its visit or patient are removed.
+Raw files that no recording names (left by a crash between a delete's commit
+and its file removal, or between an upload's write and its commit) are removed.
 """
 
 from __future__ import annotations
@@ -43,8 +44,7 @@ def sweep(
     now: datetime | None = None,
 ) -> SweepReport:
     """Requeue stuck runs, then ``send`` every run that no queue holds; with a ``store``,
-    also delete raw files whose recording is gone (a deleted visit or patient takes its
-    recordings with it in the database, not on disk).
+    also delete raw files older than ``orphan_grace`` that no recording names.
 
     ``send`` dispatches run ids and returns those it handed over.
     """

@@ -36,4 +36,8 @@ def analyse_run_task(run_id: int) -> str | None:
 @app.task(name=SWEEP_TASK)
 def sweep_task() -> dict:
     report = _dispatcher().sweep()
-    return {"requeued": list(report.requeued), "dispatched": list(report.dispatched)}
+    return {
+        "requeued": list(report.requeued),
+        "dispatched": list(report.dispatched),
+        "removed_files": report.removed_files,
+    }

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
 from app.audit.service import changes, record_event
 from app.users.models import User
+
+RecordT = TypeVar("RecordT")
 
 
 @dataclass(frozen=True)
@@ -42,10 +44,36 @@ class Trail:
         """Call after a flush, so that the record has its id."""
         return self._record(session, actor, "create", record, new=self.snapshot(record))
 
+    def insert(self, session: Session, actor: User | None, record: RecordT) -> RecordT:
+        """Add ``record``, audit its creation and commit both together."""
+        session.add(record)
+        session.flush()
+        self.created(session, actor, record)
+        session.commit()
+        return record
+
     def viewed(
         self, session: Session, actor: User, record: Any, *, detail: str | None = None
     ) -> AuditEvent:
         return self._record(session, actor, "view", record, detail=detail)
+
+    def view(self, session: Session, actor: User, record: RecordT) -> RecordT:
+        """``record``, once its view is audited and committed."""
+        self.viewed(session, actor, record)
+        session.commit()
+        return record
+
+    def listed(self, session: Session, actor: User, *, patient_id: int, detail: str) -> AuditEvent:
+        """One row for a list of a patient's records of this type."""
+        return record_event(
+            session,
+            actor=actor,
+            action="view",
+            entity_type=self.entity_type,
+            entity_id=None,
+            patient_id=patient_id,
+            detail=detail,
+        )
 
     def changed(
         self,
@@ -63,6 +91,20 @@ class Trail:
         if not new:
             return None
         return self._record(session, actor, "update", record, old=old, new=new)
+
+    def apply(
+        self,
+        session: Session,
+        actor: User,
+        record: Any,
+        fields: dict[str, Any],
+        assign: Callable[[Any, str, Any], None] = setattr,
+    ) -> AuditEvent | None:
+        """Set ``fields`` on ``record`` (through ``assign``) and audit what that changed."""
+        before = self.snapshot(record)
+        for name, value in fields.items():
+            assign(record, name, value)
+        return self.changed(session, actor, record, before)
 
     def deleted(self, session: Session, actor: User, record: Any) -> AuditEvent:
         """Call before the delete: the row keeps what was removed."""

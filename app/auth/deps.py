@@ -7,13 +7,15 @@ from typing import Annotated
 
 from fastapi import Depends
 from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.orm import Session
 
 from app.auth.models import UserSession
 from app.auth.sessions import resolve_session
-from app.core.db import SessionDep
+from app.core.db import ModelT, SessionDep, get_or_404
 from app.core.deps import SettingsDep
 from app.core.errors import AuthenticationError, PermissionDeniedError
-from app.users.models import Role, User
+from app.users.models import User
+from app.users.roles import Role
 
 SESSION_COOKIE = "chamberlab_session"
 
@@ -45,6 +47,14 @@ def ensure_role_holder(user: User) -> None:
     """Refuse accounts without any role: they may see no patient data."""
     if not user.roles:
         raise PermissionDeniedError("this account holds no role")
+
+
+def get_readable(
+    session: Session, model: type[ModelT], entity_id: int, label: str, user: User
+) -> ModelT:
+    """A patient-data row for a user who may see patient records at all (404 if absent)."""
+    ensure_role_holder(user)
+    return get_or_404(session, model, entity_id, label)
 
 
 def require_roles(*roles: Role) -> Callable[[User], User]:

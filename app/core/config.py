@@ -13,12 +13,11 @@ from typing import Literal
 from pydantic import SecretStr, ValidationError, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from app.core.errors import ConfigurationError
+from app.core.validation import validation_problems
+
 EMBEDDED_SECRET_KEY = "chamberlab-embedded-default-secret-not-for-production"
 MIN_PRODUCTION_SECRET_LENGTH = 32
-
-
-class ConfigurationError(RuntimeError):
-    """The settings cannot run the service (e.g. production with the default secret)."""
 
 
 class Settings(BaseSettings):
@@ -62,16 +61,19 @@ class Settings(BaseSettings):
     def is_sqlite(self) -> bool:
         return self.database_url.startswith("sqlite")
 
+    @property
+    def seeds_demo_clinic(self) -> bool:
+        """Only the embedded SQLite database gets the demo users (their passwords are public):
+        a shared database reached without CHAMBERLAB_ENV set must never receive them."""
+        return self.is_embedded and self.is_sqlite and self.seed_demo
+
 
 def load_settings(**overrides: object) -> Settings:
     """Build settings from the environment, turning validation errors into one clear message."""
     try:
         return Settings(**overrides)
     except ValidationError as error:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or 'settings'}: {e['msg']}"
-            for e in error.errors()
-        )
+        problems = validation_problems(error, whole="settings")
         raise ConfigurationError(f"invalid chamberlab settings: {problems}") from None
 
 

@@ -6,6 +6,13 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import create_engine, pool
+from sqlalchemy.engine import make_url
+
+from app.core.config import Settings
+from app.core.errors import ConfigurationError
 
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
 
@@ -23,3 +30,41 @@ def upgrade_database(database_url: str, revision: str = "head") -> None:
 
 def downgrade_database(database_url: str, revision: str = "base") -> None:
     command.downgrade(alembic_config(database_url), revision)
+
+
+def ensure_schema_current(database_url: str) -> None:
+    """Refuse to serve a database that ``chamberlab migrate`` has not brought up to date.
+
+    Production migrates as an explicit step; a process started before it (or
+    against the wrong database) stops here with the remedy, not with errors
+    on its first requests.
+    """
+    expected = set(ScriptDirectory.from_config(alembic_config(database_url)).get_heads())
+    engine = create_engine(database_url, poolclass=pool.NullPool)
+    try:
+        with engine.connect() as connection:
+            current = set(MigrationContext.configure(connection).get_current_heads())
+    finally:
+        engine.dispose()
+    if current != expected:
+        state = f"at revision {', '.join(sorted(current))}" if current else "not created"
+        raise ConfigurationError(
+            f"the database schema is {state}; this release needs revision "
+            f"{', '.join(sorted(expected))}: run `chamberlab migrate` first"
+        )
+
+
+def ensure_sqlite_directory(database_url: str) -> None:
+    """Create the directory of a SQLite database file (nothing for other databases)."""
+    url = make_url(database_url)
+    if url.get_backend_name() == "sqlite" and url.database and url.database != ":memory:":
+        Path(url.database).parent.mkdir(parents=True, exist_ok=True)
+
+
+def prepare_database(settings: Settings) -> None:
+    """The embedded SQLite database builds itself; any other must already be migrated."""
+    if settings.is_sqlite:
+        ensure_sqlite_directory(settings.database_url)
+        upgrade_database(settings.database_url)
+    else:
+        ensure_schema_current(settings.database_url)

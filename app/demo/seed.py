@@ -24,7 +24,8 @@ from app.patients.service import create_patient
 from app.recordings.models import ChamberTest, Limb
 from app.recordings.service import Upload, create_recording
 from app.recordings.storage import RawFileStore
-from app.users.models import Role, User
+from app.users.models import User
+from app.users.roles import Role
 from app.users.schemas import UserCreate
 from app.users.service import create_user, find_user_by_email
 from app.visits.schemas import VisitCreate

@@ -26,7 +26,7 @@ def at(day: date | None, moment: time) -> datetime | None:
     return None if day is None else datetime.combine(day, moment, tzinfo=UTC)
 
 
-def csv_response(lines: Iterator[str], filename: str) -> StreamingResponse:
+def csv_response(lines: Iterator[str | bytes], filename: str) -> StreamingResponse:
     return StreamingResponse(
         lines,
         media_type=CSV_MEDIA_TYPE,

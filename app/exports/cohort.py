@@ -87,7 +87,7 @@ def csv_text(rows: Iterable[Iterable[Any]]) -> Iterator[str]:
     yield buffer.getvalue()
 
 
-def _postgres_copy(session: Session, query: Select) -> Iterator[str]:
+def _postgres_copy(session: Session, query: Select) -> Iterator[bytes]:
     sql = query.compile(session.get_bind(), compile_kwargs={"literal_binds": True})
     cursor = session.connection().connection.driver_connection.cursor()
     # The rows are sorted whole; let the sort stay in memory rather than spill to disk.
@@ -101,12 +101,13 @@ def _postgres_copy(session: Session, query: Select) -> Iterator[str]:
             pending.append(bytes(data))
             size += len(data)
             if size >= CHUNK_BYTES:
-                yield b"".join(pending).decode("utf-8")
+                # COPY already wrote UTF-8: passed on as bytes, never decoded and re-encoded.
+                yield b"".join(pending)
                 pending, size = [], 0
-        yield b"".join(pending).decode("utf-8")
+        yield b"".join(pending)
 
 
-def stream_cohort(sessions: sessionmaker[Session], filters: CohortFilter) -> Iterator[str]:
+def stream_cohort(sessions: sessionmaker[Session], filters: CohortFilter) -> Iterator[str | bytes]:
     """The cohort CSV, read with its own session so that it outlives the request's."""
     yield next(csv_text([HEADER]))
     with sessions() as session:

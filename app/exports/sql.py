@@ -61,12 +61,6 @@ def _json_part_pg(element: JsonPart, compiler: Any, **kw: Any) -> str:
     return f"(CAST({column} AS jsonb) #> '{_postgres_path(element.path)}')"
 
 
-@compiles(JsonPart, "sqlite")
-def _json_part_sqlite(element: JsonPart, compiler: Any, **kw: Any) -> str:
-    column = compiler.process(element.clauses, **kw)
-    return f"json_extract({column}, '{_sqlite_path(element.path)}')"
-
-
 class JsonValue(_AtJsonPath):
     """The scalar at ``path`` inside a JSON column, as ``type_`` (NULL where absent)."""
 
@@ -88,8 +82,10 @@ def _json_value_pg(element: JsonValue, compiler: Any, **kw: Any) -> str:
     return f"CAST({text} AS {compiler.dialect.type_compiler_instance.process(element.type)})"
 
 
+# SQLite's json_extract returns JSON parts as JSON and scalars as SQL values.
+@compiles(JsonPart, "sqlite")
 @compiles(JsonValue, "sqlite")
-def _json_value_sqlite(element: JsonValue, compiler: Any, **kw: Any) -> str:
+def _json_extract_sqlite(element: _AtJsonPath, compiler: Any, **kw: Any) -> str:
     column = compiler.process(element.clauses, **kw)
     return f"json_extract({column}, '{_sqlite_path(element.path)}')"
 

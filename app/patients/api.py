@@ -8,10 +8,12 @@ from fastapi import APIRouter, Query, Response
 
 from app.auth.deps import AdminUser, ClinicianUser, StaffUser
 from app.core.db import SessionDep
+from app.core.deps import SettingsDep
 from app.core.schemas import EntityId, Page, text
 from app.patients import service
 from app.patients.models import AffectedSide, IslStage, Patient, Sex
 from app.patients.schemas import PatientClinicalRead, PatientCreate, PatientRead, PatientUpdate
+from app.recordings.storage import RawFileStore
 from app.users.models import User
 
 router = APIRouter(prefix="/patients", tags=["patients"])
@@ -71,6 +73,10 @@ def update_patient(
 
 
 @router.delete("/{patient_id}", status_code=204)
-def delete_patient(patient_id: EntityId, session: SessionDep, admin: AdminUser) -> Response:
-    service.delete_patient(session=session, patient_id=patient_id, actor=admin)
+def delete_patient(
+    patient_id: EntityId, session: SessionDep, settings: SettingsDep, admin: AdminUser
+) -> Response:
+    service.delete_patient(
+        session=session, store=RawFileStore(settings.data_dir), patient_id=patient_id, actor=admin
+    )
     return Response(status_code=204)

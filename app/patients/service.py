@@ -10,13 +10,17 @@ from sqlalchemy import ColumnElement, Select, or_, select
 from sqlalchemy.orm import Session
 
 from app.audit.trail import Trail
-from app.auth.deps import ensure_role_holder
-from app.core.db import count_rows, get_or_404
+from app.auth.deps import ensure_role_holder, get_readable
+from app.core.db import count_rows
 from app.core.errors import ConflictError
 from app.core.schemas import refuse_clearing
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate, PatientUpdate
+from app.recordings.models import Recording
+from app.recordings.removal import delete_with_raw_files
+from app.recordings.storage import RawFileStore
 from app.users.models import User
+from app.visits.models import Visit
 
 AUDITED_FIELDS = (
     "study_code",
@@ -68,24 +72,16 @@ def create_patient(*, session: Session, data: PatientCreate, actor: User) -> Pat
     fields = {**data.model_dump(), "study_code": data.study_code or new_study_code()}
     _ensure_unique(session, fields)
     patient = Patient(**fields, created_by_id=actor.id)
-    session.add(patient)
-    session.flush()
-    TRAIL.created(session, actor, patient)
-    session.commit()
-    return patient
+    return TRAIL.insert(session, actor, patient)
 
 
 def get_patient(*, session: Session, patient_id: int, user: User) -> Patient:
     """The patient, or NotFoundError; checks that ``user`` may see patient records at all."""
-    ensure_role_holder(user)
-    return get_or_404(session, Patient, patient_id, "patient")
+    return get_readable(session, Patient, patient_id, "patient", user)
 
 
 def view_patient(*, session: Session, patient_id: int, user: User) -> Patient:
-    patient = get_patient(session=session, patient_id=patient_id, user=user)
-    TRAIL.viewed(session, user, patient)
-    session.commit()
-    return patient
+    return TRAIL.view(session, user, get_patient(session=session, patient_id=patient_id, user=user))
 
 
 def _like(term: str) -> str:
@@ -137,17 +133,20 @@ def update_patient(
     fields = data.model_dump(exclude_unset=True)
     refuse_clearing(fields, REQUIRED_FIELDS)
     _ensure_unique(session, fields, exclude_id=patient.id)
-    before = patient_snapshot(patient)
-    for field, value in fields.items():
-        setattr(patient, field, value)
-    TRAIL.changed(session, actor, patient, before)
+    TRAIL.apply(session, actor, patient, fields)
     session.commit()
     return patient
 
 
-def delete_patient(*, session: Session, patient_id: int, actor: User) -> None:
-    """Delete the patient with everything recorded about them; the audit log keeps the record."""
+def delete_patient(*, session: Session, store: RawFileStore, patient_id: int, actor: User) -> None:
+    """Delete the patient with everything recorded about them, raw files included; the audit
+    log keeps the record."""
     patient = get_patient(session=session, patient_id=patient_id, user=actor)
-    TRAIL.deleted(session, actor, patient)
-    session.delete(patient)
-    session.commit()
+    delete_with_raw_files(
+        session=session,
+        store=store,
+        actor=actor,
+        trail=TRAIL,
+        record=patient,
+        recordings=Recording.visit_id.in_(select(Visit.id).where(Visit.patient_id == patient.id)),
+    )

@@ -17,7 +17,9 @@ from app.audit.service import record_event
 from app.audit.trail import Trail
 from app.core.errors import NotFoundError, UnprocessableError
 from app.core.schemas import refuse_clearing
+from app.core.validation import validation_problems
 from app.recordings.models import Limb, Recording
+from app.recordings.removal import delete_with_raw_files
 from app.recordings.schemas import ReanalyseRequest, RecordingUpdate
 from app.recordings.storage import RawFileStore
 from app.users.models import User
@@ -78,10 +80,7 @@ def checked(build: Callable[[], T]) -> T:
     except EstimatorError as error:
         raise UnprocessableError(str(error)) from None
     except ValidationError as error:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or 'input'}: {e['msg']}" for e in error.errors()
-        )
-        raise UnprocessableError(problems) from None
+        raise UnprocessableError(validation_problems(error, whole="input")) from None
     except ValueError as error:
         raise UnprocessableError(str(error)) from None
 
@@ -193,12 +192,9 @@ def list_recordings(
     if limb is not None:
         query = query.where(Recording.limb == limb.value)
     recordings = list(session.scalars(query.order_by(Recording.id)))
-    record_event(
+    TRAIL.listed(
         session,
-        actor=user,
-        action="view",
-        entity_type=TRAIL.entity_type,
-        entity_id=None,
+        user,
         patient_id=visit.patient_id,
         detail=f"list of {len(recordings)} recordings of visit {visit.id}",
     )
@@ -213,10 +209,7 @@ def update_recording(
     recording, _ = get_recording(session=session, recording_id=recording_id, user=actor)
     fields = data.model_dump(exclude_unset=True)
     refuse_clearing(fields, ("limb", "affected"))
-    before = recording_snapshot(recording)
-    for name, value in fields.items():
-        setattr(recording, name, value)
-    TRAIL.changed(session, actor, recording, before)
+    TRAIL.apply(session, actor, recording, fields)
     session.commit()
     return recording
 
@@ -226,11 +219,14 @@ def delete_recording(
 ) -> None:
     """Remove the recording, its runs and, once that has committed, its raw file."""
     recording, _ = get_recording(session=session, recording_id=recording_id, user=actor)
-    storage_key = recording.storage_key
-    TRAIL.deleted(session, actor, recording)
-    session.delete(recording)
-    session.commit()
-    store.delete(storage_key)
+    delete_with_raw_files(
+        session=session,
+        store=store,
+        actor=actor,
+        trail=TRAIL,
+        record=recording,
+        recordings=Recording.id == recording.id,
+    )
 
 
 def download_raw(
@@ -246,7 +242,9 @@ def download_raw(
         entity_type="recording",
         entity_id=recording.id,
         patient_id=visit.patient_id,
-        detail=f"raw file {recording.original_filename!r}",
+        # The filename may name the patient: it goes where the audit redaction covers it.
+        new={"original_filename": recording.original_filename},
+        detail="raw file",
     )
     session.commit()
     return recording, data

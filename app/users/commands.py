@@ -6,9 +6,8 @@ import argparse
 import getpass
 import sys
 
-from app.core.config import ConfigurationError
-from app.core.errors import DomainError
-from app.users.models import Role
+from app.core.errors import ConfigurationError, DomainError
+from app.users.roles import Role
 
 USER_ERRORS: tuple[type[Exception], ...] = (ConfigurationError, DomainError, ValueError)
 
@@ -50,7 +49,8 @@ def create_user_command(args: argparse.Namespace) -> int:
 
     from app.core.config import get_settings
     from app.core.db import session_factory
-    from app.core.migrate import upgrade_database
+    from app.core.migrate import prepare_database
+    from app.core.validation import validation_problems
     from app.users.schemas import UserCreate
     from app.users.service import create_user
 
@@ -63,10 +63,8 @@ def create_user_command(args: argparse.Namespace) -> int:
             password=read_password(args.password_stdin),
         )
     except ValidationError as error:
-        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
-        raise ValueError(problems) from None
-    if settings.is_sqlite:
-        upgrade_database(settings.database_url)  # the embedded database builds itself
+        raise ValueError(validation_problems(error, whole="user")) from None
+    prepare_database(settings)
     with session_factory(settings.database_url)() as session:
         user = create_user(session=session, data=data, actor=None)
     print(f"created user {user.id} <{user.email}> with roles {', '.join(sorted(user.roles))}")

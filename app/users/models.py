@@ -3,21 +3,13 @@
 from __future__ import annotations
 
 from datetime import datetime
-from enum import StrEnum
 
 from sqlalchemy import CheckConstraint, ForeignKey, String
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from app.core.db import Base, utcnow
+from app.users.roles import CLINICAL_ROLES, Role
 
-
-class Role(StrEnum):
-    CLINICIAN = "clinician"
-    THERAPIST = "therapist"
-    ADMIN = "admin"
-
-
-CLINICAL_ROLES = frozenset({Role.CLINICIAN, Role.THERAPIST})
 ROLE_VALUES = ", ".join(f"'{role.value}'" for role in Role)
 
 

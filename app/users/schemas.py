@@ -9,7 +9,7 @@ from pydantic import AfterValidator, BaseModel, Field, StringConstraints
 
 from app.core.schemas import ReadSchema, text
 from app.core.security import MIN_PASSWORD_LENGTH
-from app.users.models import Role
+from app.users.roles import Role
 
 MAX_PASSWORD_LENGTH = 1024
 

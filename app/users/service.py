@@ -46,11 +46,7 @@ def create_user(*, session: Session, data: UserCreate, actor: User | None) -> Us
         failed_login_count=0,
     )
     user.roles = data.roles
-    session.add(user)
-    session.flush()
-    TRAIL.created(session, actor, user)
-    session.commit()
-    return user
+    return TRAIL.insert(session, actor, user)
 
 
 def get_user(*, session: Session, user_id: int) -> User:

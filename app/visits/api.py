@@ -8,7 +8,9 @@ from fastapi import APIRouter, Query, Response
 
 from app.auth.deps import AdminUser, ClinicalUser, StaffUser
 from app.core.db import SessionDep
+from app.core.deps import SettingsDep
 from app.core.schemas import EntityId, Page, Timestamp
+from app.recordings.storage import RawFileStore
 from app.users.models import User
 from app.visits import service
 from app.visits.models import Visit
@@ -69,6 +71,10 @@ def update_visit(
 
 
 @router.delete("/visits/{visit_id}", status_code=204)
-def delete_visit(visit_id: EntityId, session: SessionDep, admin: AdminUser) -> Response:
-    service.delete_visit(session=session, visit_id=visit_id, actor=admin)
+def delete_visit(
+    visit_id: EntityId, session: SessionDep, settings: SettingsDep, admin: AdminUser
+) -> Response:
+    service.delete_visit(
+        session=session, store=RawFileStore(settings.data_dir), visit_id=visit_id, actor=admin
+    )
     return Response(status_code=204)

@@ -8,13 +8,15 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.audit.service import record_event
 from app.audit.trail import Trail
-from app.auth.deps import ensure_role_holder
-from app.core.db import count_rows, get_or_404
+from app.auth.deps import get_readable
+from app.core.db import count_rows
 from app.core.errors import UnprocessableError
 from app.core.schemas import refuse_clearing
 from app.patients.service import get_patient
+from app.recordings.models import Recording
+from app.recordings.removal import delete_with_raw_files
+from app.recordings.storage import RawFileStore
 from app.users.models import User
 from app.visits.models import Visit
 from app.visits.schemas import VisitCreate, VisitUpdate, check_pressure_count
@@ -50,24 +52,16 @@ def create_visit(*, session: Session, patient_id: int, data: VisitCreate, actor:
         patient_id=patient.id, created_by_id=actor.id, **data.model_dump(exclude={"visit_at"})
     )
     visit.set_visit_at(data.visit_at)
-    session.add(visit)
-    session.flush()
-    TRAIL.created(session, actor, visit)
-    session.commit()
-    return visit
+    return TRAIL.insert(session, actor, visit)
 
 
 def get_visit(*, session: Session, visit_id: int, user: User) -> Visit:
     """The visit, or NotFoundError; checks that ``user`` may see patient records at all."""
-    ensure_role_holder(user)
-    return get_or_404(session, Visit, visit_id, "visit")
+    return get_readable(session, Visit, visit_id, "visit", user)
 
 
 def view_visit(*, session: Session, visit_id: int, user: User) -> Visit:
-    visit = get_visit(session=session, visit_id=visit_id, user=user)
-    TRAIL.viewed(session, user, visit)
-    session.commit()
-    return visit
+    return TRAIL.view(session, user, get_visit(session=session, visit_id=visit_id, user=user))
 
 
 def list_visits(
@@ -89,17 +83,17 @@ def list_visits(
         query = query.where(Visit.visit_at < until)
     total = count_rows(session, query)
     visits = list(session.scalars(query.order_by(Visit.visit_at).limit(limit).offset(offset)))
-    record_event(
-        session,
-        actor=user,
-        action="view",
-        entity_type=TRAIL.entity_type,
-        entity_id=None,
-        patient_id=patient.id,
-        detail=f"list of {len(visits)} visits",
-    )
+    TRAIL.listed(session, user, patient_id=patient.id, detail=f"list of {len(visits)} visits")
     session.commit()
     return visits, total
+
+
+def _assign(visit: Visit, field: str, value: Any) -> None:
+    # The time of day is kept with the zone offset it was recorded in.
+    if field == "visit_at":
+        visit.set_visit_at(value)
+    else:
+        setattr(visit, field, value)
 
 
 def update_visit(*, session: Session, visit_id: int, data: VisitUpdate, actor: User) -> Visit:
@@ -113,18 +107,19 @@ def update_visit(*, session: Session, visit_id: int, data: VisitUpdate, actor: U
         )
     except ValueError as error:
         raise UnprocessableError(str(error)) from None
-    before = visit_snapshot(visit)
-    if "visit_at" in fields:
-        visit.set_visit_at(fields.pop("visit_at"))
-    for field, value in fields.items():
-        setattr(visit, field, value)
-    TRAIL.changed(session, actor, visit, before)
+    TRAIL.apply(session, actor, visit, fields, assign=_assign)
     session.commit()
     return visit
 
 
-def delete_visit(*, session: Session, visit_id: int, actor: User) -> None:
+def delete_visit(*, session: Session, store: RawFileStore, visit_id: int, actor: User) -> None:
+    """Delete the visit with its recordings and their raw files; the audit log keeps the record."""
     visit = get_visit(session=session, visit_id=visit_id, user=actor)
-    TRAIL.deleted(session, actor, visit)
-    session.delete(visit)
-    session.commit()
+    delete_with_raw_files(
+        session=session,
+        store=store,
+        actor=actor,
+        trail=TRAIL,
+        record=visit,
+        recordings=Recording.visit_id == visit.id,
+    )

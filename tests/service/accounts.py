@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from fastapi.testclient import TestClient
 
 from app.core.db import session_factory
-from app.users.models import Role, User
+from app.users.models import User
+from app.users.roles import Role
 from app.users.schemas import UserCreate
 from app.users.service import create_user
 

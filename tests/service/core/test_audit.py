@@ -13,7 +13,7 @@ from sqlalchemy.exc import DBAPIError
 from app.audit.models import AuditEvent
 from app.audit.redaction import IDENTIFYING_FIELDS, REDACTED, audit_event_out
 from app.core.db import get_engine, session_factory, utcnow
-from app.users.models import Role
+from app.users.roles import Role
 from tests.service.accounts import Account, add_user, log_in
 from tests.service.core.records import new_patient, patient_fields
 

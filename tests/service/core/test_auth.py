@@ -14,7 +14,8 @@ from app.auth.models import UserSession
 from app.core.config import EMBEDDED_SECRET_KEY
 from app.core.db import session_factory, utcnow
 from app.core.security import token_digest
-from app.users.models import Role, User
+from app.users.models import User
+from app.users.roles import Role
 from tests.service.accounts import TEST_PASSWORD, add_user
 
 LOGIN = "/api/v1/auth/login"

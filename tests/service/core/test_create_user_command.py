@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import io
+import subprocess
+import sys
 import uuid
 from collections.abc import Iterator
 
@@ -113,3 +115,16 @@ def test_the_chamberlab_command_reports_a_duplicate_in_one_line(
     error = capsys.readouterr().err.strip()
     assert error.startswith("chamberlab create-user: error: a user with e-mail")
     assert "\n" not in error
+
+
+def test_the_service_commands_register_without_loading_the_web_or_database_stack() -> None:
+    """``chamberlab --help`` and ``chamberlab analyze`` must not pay for SQLAlchemy or FastAPI."""
+    probe = (
+        "import sys, app.commands, app.users.commands; "
+        "print(' '.join(sorted({m.split('.')[0] for m in sys.modules} & "
+        "{'sqlalchemy', 'fastapi', 'pydantic', 'celery', 'uvicorn', 'alembic'})))"
+    )
+    loaded = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert loaded == []

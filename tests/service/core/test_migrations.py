@@ -12,8 +12,16 @@ import pytest
 from alembic import command
 from sqlalchemy import create_engine, inspect, pool, text
 
+from app.cli import main
+from app.core.config import get_settings
 from app.core.db import Base
-from app.core.migrate import alembic_config, downgrade_database, upgrade_database
+from app.core.errors import ConfigurationError
+from app.core.migrate import (
+    alembic_config,
+    downgrade_database,
+    ensure_schema_current,
+    upgrade_database,
+)
 from tests.service.core.test_role_matrix import api_routes
 from tests.support.services import (
     ScratchDatabase,
@@ -92,3 +100,22 @@ def test_sqlite_migrates_up_and_down(tmp_path: Path) -> None:
     engine = create_engine(url, poolclass=pool.NullPool)
     assert set(inspect(engine).get_table_names()) == {"alembic_version"}
     engine.dispose()
+
+
+def test_serve_refuses_a_database_that_was_not_migrated(
+    empty_postgres: ScratchDatabase, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.setenv("CHAMBERLAB_ENV", "development")
+    monkeypatch.setenv("CHAMBERLAB_DATABASE_URL", empty_postgres.url)
+    get_settings.cache_clear()
+    try:
+        assert main(["serve", "--port", "1"]) == 2
+        refusal = capsys.readouterr().err
+        assert "schema is not created" in refusal and "run `chamberlab migrate`" in refusal
+        upgrade_database(empty_postgres.url)
+        ensure_schema_current(empty_postgres.url)  # up to date: no complaint
+        downgrade_database(empty_postgres.url, "0001")
+        with pytest.raises(ConfigurationError, match="revision 0001"):
+            ensure_schema_current(empty_postgres.url)
+    finally:
+        get_settings.cache_clear()

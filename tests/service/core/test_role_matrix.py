@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 from app.auth.deps import current_session
 from app.core.config import Settings
 from app.main import API_PREFIX, create_app
-from app.users.models import Role
+from app.users.roles import Role
 from tests.service.accounts import ROLE_SETS, Account, log_in
 from tests.service.core.records import new_patient, new_visit
 

@@ -33,6 +33,21 @@ def test_the_default_is_the_embedded_mode() -> None:
     assert settings.upload_max_bytes == 50 * 1024 * 1024
 
 
+@pytest.mark.parametrize(
+    ("env", "database_url", "seeds"),
+    [
+        ("embedded", "sqlite:///./var/chamberlab.db", True),
+        ("embedded", "postgresql+psycopg://clinic@db/chamberlab", False),
+        ("development", "sqlite:///./var/chamberlab.db", False),
+    ],
+)
+def test_only_the_embedded_sqlite_database_gets_the_public_demo_accounts(
+    env: str, database_url: str, seeds: bool
+) -> None:
+    assert load_settings(env=env, database_url=database_url).seeds_demo_clinic is seeds
+    assert not load_settings(env=env, database_url=database_url, seed_demo=False).seeds_demo_clinic
+
+
 def test_settings_come_from_prefixed_environment_variables(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("CHAMBERLAB_ENV", "production")
     monkeypatch.setenv("CHAMBERLAB_DATABASE_URL", "postgresql+psycopg://db/clinic")

@@ -20,7 +20,7 @@ from app.demo.seed import synthetic_csv
 from app.jobs.dispatcher import InProcessDispatcher, app_dispatcher
 from app.main import API_PREFIX
 from app.patients.models import Patient
-from app.users.models import Role
+from app.users.roles import Role
 from app.visits.models import Visit
 from estimator.synthetic import DemoParameters
 from tests.service.accounts import ROLE_SETS, Account

@@ -129,19 +129,50 @@ def test_a_run_interrupted_too_often_is_failed_not_requeued(sqlite_clinic: Clini
     assert "interrupted" in run["error"]
 
 
-def test_the_raw_file_of_a_deleted_visit_is_swept_away(sqlite_clinic: Clinic, finished):
-    context = app_dispatcher(sqlite_clinic.client.app).context
+def recording_answer(clinic: Clinic, run: dict) -> int:
+    url = f"{API_PREFIX}/recordings/{run['recording_id']}"
+    return clinic.client.get(url, headers=clinic.headers()).status_code
+
+
+@pytest.mark.parametrize("record", ["visit", "patient"])
+def test_deleting_a_visit_or_patient_removes_its_raw_files_at_once(
+    sqlite_clinic: Clinic, finished, record: str
+):
     raw = sqlite_clinic.settings.data_dir / "raw"
+    assert len(list(raw.iterdir())) == 1
+    record_id = sqlite_clinic.visit.id if record == "visit" else sqlite_clinic.patient.id
     response = sqlite_clinic.client.delete(
-        f"{API_PREFIX}/visits/{sqlite_clinic.visit.id}", headers=sqlite_clinic.headers("admin")
+        f"{API_PREFIX}/{record}s/{record_id}", headers=sqlite_clinic.headers("admin")
     )
     assert response.status_code == 204, response.text
-    assert len(list(raw.iterdir())) == 1  # the database forgot it; the disk not yet
+    assert list(raw.iterdir()) == []
+    assert recording_answer(sqlite_clinic, finished) == 404
 
+
+def test_the_sweeper_removes_only_files_that_no_recording_names(sqlite_clinic: Clinic, finished):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    stray = context.store.save(b"left by a crash between commit and file deletion")
     report = sweep(
         context.sessions, lambda ids: ids, store=context.store,
         stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=0),
         orphan_grace=timedelta(0),
     )  # fmt: skip
     assert report.removed_files == 1
-    assert list(raw.iterdir()) == []
+    assert not context.store.path_for(stray.storage_key).exists()
+    raw = sqlite_clinic.client.get(
+        f"{API_PREFIX}/recordings/{finished['recording_id']}/raw", headers=sqlite_clinic.headers()
+    )
+    assert raw.status_code == 200
+
+
+def test_a_fresh_unreferenced_file_is_kept_as_a_possible_upload_in_progress(
+    sqlite_clinic: Clinic, finished
+):
+    context = app_dispatcher(sqlite_clinic.client.app).context
+    fresh = context.store.save(b"written, its row not yet committed")
+    report = sweep(
+        context.sessions, lambda ids: ids, store=context.store,
+        stuck_after=timedelta(minutes=10), dispatch_grace=timedelta(seconds=0),
+    )  # fmt: skip
+    assert report.removed_files == 0
+    assert context.store.path_for(fresh.storage_key).exists()

@@ -94,6 +94,28 @@ def test_the_recording_keeps_its_bytes_and_history(sqlite_clinic: Clinic, fast_c
     )
 
 
+def test_an_admin_reads_the_recordings_audit_rows_without_its_filename(
+    sqlite_clinic: Clinic, fast_csv: bytes
+):
+    filename = "Jane Doe 1962-04-01.csv"  # as exported files are often named
+    accepted = sqlite_clinic.upload(fast_csv, filename=filename).json()
+    recording_url = f"{API_PREFIX}/recordings/{accepted['recording_id']}"
+    download = sqlite_clinic.client.get(f"{recording_url}/raw", headers=sqlite_clinic.headers())
+    assert download.status_code == 200
+    patient = sqlite_clinic.patient.id
+    log_url = f"{API_PREFIX}/audit-events?patient_id={patient}&entity_type=recording"
+
+    admin_view = sqlite_clinic.client.get(log_url, headers=sqlite_clinic.headers("admin"))
+    clinical_view = sqlite_clinic.client.get(
+        log_url, headers=sqlite_clinic.headers("admin_clinician")
+    )
+
+    assert admin_view.status_code == clinical_view.status_code == 200
+    assert {event["action"] for event in admin_view.json()["items"]} == {"create", "download"}
+    assert "Jane" not in admin_view.text
+    assert clinical_view.text.count(filename) == 2  # the upload and the download
+
+
 def test_reanalysis_makes_a_new_run_and_keeps_the_old(sqlite_clinic: Clinic, fast_csv: bytes):
     accepted = sqlite_clinic.upload(fast_csv).json()
     first = sqlite_clinic.wait_for_run(accepted["analysis_run_id"])
@@ -147,6 +169,10 @@ def test_an_upload_over_the_limit_is_refused_with_413(sqlite_url, make_clinic, f
     clinic = make_clinic(sqlite_url, upload_max_bytes=len(fast_csv) - 1)
     response = clinic.upload(fast_csv)
     assert response.status_code == 413
+    assert response.json() == {
+        "code": "payload_too_large",
+        "detail": f"the upload exceeds the limit of {len(fast_csv) - 1} bytes",
+    }
     assert count(sqlite_url, Recording) == 0
     assert stored_files(clinic) == []
 
