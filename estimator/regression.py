@@ -10,6 +10,11 @@ the nearly periodic pulse and the slow wander, where Bartlett-kernel
 (Newey–West) estimates on detrended residuals proved strongly biased low for
 the lags that slow wander needs, and blind to the leakage of the pulse into a
 finite window.
+
+The fits of the holds of one recording are computed together: their arrays are
+stacked, zero-padded to the longest, so that each step is a few array
+operations for all of them (per-fit Python and numpy call overhead, not
+arithmetic, is what short fits cost).
 """
 
 from __future__ import annotations
@@ -55,12 +60,40 @@ class NoiseModel:
         """Variance of the least-squares slope over the consecutive points ``t``: cᵀ Γ c
         with c the slope's weights and Γ the Toeplitz autocovariance matrix (meant for
         short windows: Γ is n × n)."""
-        centred = t - t.mean()
-        weights = centred / (centred @ centred)
-        # Σ_l γ(|l|) Σ_t c(t) c(t + l): the quadratic form without building Γ.
-        pairs = np.correlate(weights, weights, "full")[t.size - 1 :]
-        gamma = _padded(self.autocovariance, t.size)
-        return float(2 * (pairs @ gamma) - pairs[0] * gamma[0])
+        real, (stacked,) = _stacked([t])
+        return float(_slope_variances(self, _slope_weights(stacked, real))[0])
+
+
+def trend_lines(
+    windows: Sequence[tuple[np.ndarray, np.ndarray]], noise: NoiseModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Slopes of the least-squares lines through one or more short windows (t, y) of
+    consecutive points, and their standard errors under ``noise``
+    (``NoiseModel.variance_of_slope``), all at once."""
+    real, (t, y) = _stacked([w[0] for w in windows], [w[1] for w in windows])
+    weights = _slope_weights(t, real)
+    means = np.sum(y, axis=1) / np.count_nonzero(real, axis=1)
+    slopes = np.sum(weights * (y - means[:, None]), axis=1)
+    return slopes, np.sqrt(_slope_variances(noise, weights))
+
+
+def _slope_weights(t: np.ndarray, real: np.ndarray) -> np.ndarray:
+    """The weights c with slope = Σ c(t) y(t) of each zero-padded row of times ``t``."""
+    means = np.sum(t, axis=1) / np.count_nonzero(real, axis=1)
+    centred = np.where(real, t - means[:, None], 0.0)
+    return centred / np.sum(centred**2, axis=1)[:, None]
+
+
+def _slope_variances(noise: NoiseModel, weights: np.ndarray) -> np.ndarray:
+    """cᵀ Γ c for each row c of ``weights`` (zero-padded slope weights), Γ the Toeplitz
+    autocovariance matrix of ``noise``."""
+    # Σ_l γ(|l|) Σ_t c(t) c(t + l): the quadratic form without building Γ, the sums over t
+    # by FFT autocorrelation.
+    n = weights.shape[1]
+    size = _fft_size(n)
+    pairs = np.fft.irfft(np.abs(np.fft.rfft(weights, size)) ** 2, size)[:, :n]
+    gamma = _padded(noise.autocovariance, n)
+    return 2 * (pairs @ gamma) - pairs[:, 0] * gamma[0]
 
 
 @dataclass(frozen=True)
@@ -85,25 +118,58 @@ class RobustFit:
         ψ under ``psi_noise``, so that correlated noise and a periodic pulse are both
         accounted for (the noise the line absorbed from the residuals is given back to the
         model by ``restore_absorbed``). Orthonormal columns keep it well conditioned."""
-        n = self.design.shape[0]
-        q, r = np.linalg.qr(self.design)
-        weighted = q * self.prior[:, None]
-        influence = np.linalg.pinv(q.T @ (weighted * self.psi_slope[:, None])) @ weighted.T
-        gamma = _padded(psi_noise.autocovariance, n)
-        # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the influence rows.
-        size = _fft_size(n)
-        f = np.fft.rfft(influence, size)
-        lags = np.fft.irfft(f[:, None, :] * np.conj(f[None, :, :]), size)
-        weights = np.zeros(size)
-        weights[:n] = gamma
-        weights[size - n + 1 :] = gamma[1:][::-1]
-        middle = lags @ weights
-        # The AR model may credit negative correlation with cancelling noise; never let it
-        # claim less than the unpredictable part alone would give as white noise.
-        white = psi_noise.innovation_variance * (influence @ influence.T)
-        floor = float(np.max(np.diag(white) / np.maximum(np.diag(middle), 1e-300)))
-        back = np.linalg.inv(r)
-        return back @ (middle * max(1.0, floor)) @ back.T
+        return covariances([self], psi_noise)[0]
+
+
+def covariances(fits: Sequence[RobustFit], psi_noise: NoiseModel) -> np.ndarray:
+    """``RobustFit.covariance`` of each of one or more fits (fits × p × p), all at once: the
+    fits are stacked with zero rows of padding, which add nothing to any sum."""
+    real, (design, prior, psi_slope) = _stacked(
+        [f.design for f in fits], [f.prior for f in fits], [f.psi_slope for f in fits]
+    )
+    n = real.shape[1]
+    q, r = np.linalg.qr(design)
+    weighted = q * prior[..., None]
+    influence = np.linalg.pinv(_transposed(q) @ (weighted * psi_slope[..., None])) @ _transposed(
+        weighted
+    )
+    gamma = _padded(psi_noise.autocovariance, n)
+    # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the influence rows.
+    size = _fft_size(n)
+    f = np.fft.rfft(influence, size)
+    lags = np.fft.irfft(f[:, :, None, :] * np.conj(f[:, None, :, :]), size)
+    weights = np.zeros(size)
+    weights[:n] = gamma
+    weights[size - n + 1 :] = gamma[1:][::-1]
+    middle = lags @ weights
+    # The AR model may credit negative correlation with cancelling noise; never let it
+    # claim less than the unpredictable part alone would give as white noise.
+    white = psi_noise.innovation_variance * (influence @ _transposed(influence))
+    diagonal = np.diagonal(white, axis1=1, axis2=2) / np.maximum(
+        np.diagonal(middle, axis1=1, axis2=2), 1e-300
+    )
+    floor = np.maximum(1.0, np.max(diagonal, axis=1))
+    back = np.linalg.inv(r)
+    return back @ (middle * floor[:, None, None]) @ _transposed(back)
+
+
+def _stacked(*groups: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Which entries are real, and each group of arrays (one per fit, lengths along the
+    first axis differing between fits) stacked into one, zero-padded at the end."""
+    counts = np.array([a.shape[0] for a in groups[0]])
+    real = np.arange(counts.max()) < counts[:, None]
+    stacked = []
+    for arrays in groups:
+        padded = np.zeros(real.shape + arrays[0].shape[1:])
+        for row, values in zip(padded, arrays, strict=True):
+            row[: values.shape[0]] = values
+        stacked.append(padded)
+    return real, stacked
+
+
+def _transposed(matrices: np.ndarray) -> np.ndarray:
+    """Each matrix of a stack, transposed."""
+    return np.swapaxes(matrices, -1, -2)
 
 
 def line_absorption(prior: np.ndarray, lags: int) -> np.ndarray:
@@ -239,35 +305,88 @@ def robust_fit(
     far less into the coefficients than with a hard-edged window. ``min_scale`` is the
     resolution below which residuals are never called outliers (a noise-free curve is not
     all outliers)."""
-    prior = np.ones_like(y) if taper is None else taper
-    beta = _weighted_lstsq(design, y, prior)
-    scale = max(robust_scale(y - design @ beta), min_scale)
-    if scale > 0:
-        beta = _irls(design, y, beta, lambda r: prior * _huber(r, HUBER_C * scale), START * scale)
-        scale = max(robust_scale(y - design @ beta), min_scale)
-    residuals = y - design @ beta
-    if scale > 0:
-        beta = _irls(
-            design, y, beta, lambda r: prior * _biweight(r, TUKEY_C * scale), FINISH * scale
-        )
-        residuals = y - design @ beta
-        weights = _biweight(residuals, TUKEY_C * scale)
-        slopes = _biweight_derivative(residuals, TUKEY_C * scale)
-    else:  # an exact fit: least squares
-        weights = slopes = np.ones_like(y)
-    kept = weights > 0
-    return RobustFit(
-        coefficients=beta,
-        scale=scale,
-        rejected=int(np.count_nonzero(~kept)),
-        design=design,
-        prior=prior,
-        psi=weights * residuals,
-        psi_slope=slopes,
-        kept_residuals=np.where(kept, residuals, 0.0),
-        residuals=residuals,
-        outlying=~kept,
+    (fit,) = robust_fits(
+        [design], [y], tapers=None if taper is None else [taper], min_scale=min_scale
     )
+    return fit
+
+
+def robust_fits(
+    designs: Sequence[np.ndarray],
+    ys: Sequence[np.ndarray],
+    *,
+    tapers: Sequence[np.ndarray] | None = None,
+    min_scale: float = 0.0,
+) -> list[RobustFit]:
+    """``robust_fit`` of each of one or more (design, y, taper), all at once: the fits are
+    stacked into one padded problem (zero prior weight on the padding), so that every IRLS
+    step costs a few array operations for all of them; each fit stops iterating on its own
+    criterion."""
+    if tapers is None:
+        tapers = [np.ones_like(y) for y in ys]
+    real, (x, y, prior) = _stacked(designs, ys, tapers)
+    counts = np.count_nonzero(real, axis=1)
+
+    def scales(beta):  # robust scales of the residuals, at least min_scale
+        return np.maximum(_robust_scales(y - _fitted(x, beta), real, counts), min_scale)
+
+    def stage(beta, scale, weight, c, tolerance):  # IRLS for the fits with a positive scale
+        positive = scale > 0
+        c = np.where(positive, c * scale, 1.0)[:, None]  # 1.0: a placeholder, never used
+        return _irls(x, y, beta, lambda r: prior * weight(r, c), tolerance * scale, positive)
+
+    beta = _weighted_lstsq(x, y, prior)
+    scale = scales(beta)
+    beta = stage(beta, scale, _huber, HUBER_C, START)
+    scale = np.where(scale > 0, scales(beta), scale)
+    beta = stage(beta, scale, _biweight, TUKEY_C, FINISH)
+    residuals = y - _fitted(x, beta)
+    c = np.where(scale > 0, TUKEY_C * scale, 1.0)[:, None]
+    exact = (scale <= 0)[:, None]  # an exact fit: least squares
+    weights = np.where(exact, 1.0, _biweight(residuals, c))
+    slopes = np.where(exact, 1.0, _biweight_derivative(residuals, c))
+    outlying = ~(weights > 0)
+    psi, kept_residuals = weights * residuals, np.where(outlying, 0.0, residuals)
+    rejected = np.count_nonzero(outlying, axis=1)
+    return [
+        RobustFit(
+            coefficients=beta[i],
+            scale=float(scale[i]),
+            rejected=int(rejected[i]),
+            design=designs[i],
+            prior=prior[i, :n],
+            psi=psi[i, :n],
+            psi_slope=slopes[i, :n],
+            kept_residuals=kept_residuals[i, :n],
+            residuals=residuals[i, :n],
+            outlying=outlying[i, :n],
+        )
+        for i, n in enumerate(counts)
+    ]
+
+
+def robust_scales(rows: Sequence[np.ndarray]) -> np.ndarray:
+    """``robust_scale`` of each of several arrays, all at once."""
+    scales = np.zeros(len(rows))
+    filled = [i for i, row in enumerate(rows) if row.size]
+    if filled:
+        real, (values,) = _stacked([rows[i] for i in filled])
+        scales[filled] = _robust_scales(values, real, np.count_nonzero(real, axis=1))
+    return scales
+
+
+def _robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``robust_scale`` of each row's first ``counts`` values (``real`` marks them)."""
+    centred = np.abs(residuals - _row_medians(residuals, real, counts)[:, None])
+    return MAD_TO_SIGMA * _row_medians(centred, real, counts)
+
+
+def _row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The median of each row's real values (padding sorts last, as +inf). A full sort of
+    the rows: partial sorting about several positions at once costs more."""
+    ordered = np.sort(np.where(real, values, np.inf), axis=1)
+    rows = np.arange(counts.size)
+    return 0.5 * (ordered[rows, (counts - 1) // 2] + ordered[rows, counts // 2])
 
 
 def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int = 0) -> NoiseModel:
@@ -279,23 +398,31 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int =
         return NoiseModel(np.zeros(1), 0.0)
     x = np.concatenate(parts)
     n = x.size
-    # Position of each point inside its stretch: at order k only points ≥ k into their
-    # stretch pair with a predecessor of the same stretch.
-    position = np.concatenate([np.arange(p.size) for p in parts])
+    # One column per stretch, one row per position in it (zero-padded at the end): at order
+    # k the points of rows k and below pair with their predecessors, one row up. Padding
+    # must add nothing: forward errors are kept zero there, and the predecessors of padding
+    # are left out of the backward sum.
+    real, (stacked,) = _stacked(parts)
+    inside = real.T.astype(float)
     order = int(max(0, min(max_order, min(p.size for p in parts) // POINTS_PER_AR_TERM)))
     lowest = min(min_order, order)
     polynomial = np.ones(1)
     variance = float(x @ x / n)
     best = (n * math.log(max(variance, 1e-300)) if lowest == 0 else math.inf, polynomial, variance)
-    forward, backward = x.copy(), x.copy()
+    forward = np.ascontiguousarray(stacked.T)
+    backward = forward.copy()
     for k in range(1, order + 1):
-        valid = np.flatnonzero(position >= k)
-        f, b = forward[valid], backward[valid - 1]  # b: the predecessor's backward error
-        reflection = -2 * float(f @ b) / max(float(f @ f + b @ b), 1e-300)
+        f, b = forward[k:], backward[k - 1 : -1]  # b: the predecessor's backward error
+        energy = np.vdot(f, f) + np.vdot(b * inside[k:], b)
+        reflection = -2 * float(np.vdot(f, b)) / max(float(energy), 1e-300)
         extended = np.append(polynomial, 0.0)
         polynomial = extended + reflection * extended[::-1]
         variance *= 1 - reflection**2
-        forward[valid], backward[valid] = f + reflection * b, b + reflection * f
+        updated = reflection * b
+        updated += f
+        b = b + reflection * f
+        np.multiply(updated, inside[k:], out=forward[k:])
+        backward[k:] = b
         bic = n * math.log(max(variance, 1e-300)) + k * math.log(n)
         if k >= lowest and bic < best[0]:
             best = (bic, polynomial, variance)
@@ -317,37 +444,49 @@ def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel
 def _levinson(gamma: np.ndarray) -> tuple[np.ndarray, float] | None:
     """The AR(p) polynomial and innovation variance whose autocovariances are γ(0..p)
     (Levinson–Durbin); None when they are no stationary process's."""
-    polynomial, variance = np.ones(1), float(gamma[0])
+    variance = float(gamma[0])
     if not variance > 0:
         return None
+    polynomial = np.zeros(gamma.size)  # grows into its zeros: a_k = 0 until order k
+    polynomial[0] = 1.0
     for k in range(1, gamma.size):
-        reflection = -float(polynomial @ gamma[k:0:-1]) / variance
+        reflection = -float(polynomial[:k] @ gamma[k:0:-1]) / variance
         if abs(reflection) >= 1:
             return None
-        extended = np.concatenate([polynomial, [0.0]])
-        polynomial = extended + reflection * extended[::-1]
+        polynomial[: k + 1] = polynomial[: k + 1] + reflection * polynomial[k::-1]
         variance *= 1 - reflection**2
     return polynomial, variance
 
 
-def _irls(design, y, beta, weight_of, tolerance):
-    """Reweight until no fitted value moves by more than ``tolerance``."""
+def _irls(design, y, beta, weight_of, tolerance, active):
+    """Reweight each stacked fit marked ``active`` until none of its fitted values moves by
+    more than its ``tolerance``."""
+    active = active.copy()
     for _ in range(MAX_ITERATIONS):
-        weights = weight_of(y - design @ beta)
-        if np.count_nonzero(weights) < design.shape[1] + 1:
+        if not active.any():
             break
-        updated = _weighted_lstsq(design, y, weights)
-        moved = float(np.max(np.abs(design @ (updated - beta))))
+        weights = weight_of(y - _fitted(design, beta))
+        active &= np.count_nonzero(weights, axis=1) >= design.shape[2] + 1
+        if not active.any():
+            break
+        updated = beta.copy()
+        updated[active] = _weighted_lstsq(design[active], y[active], weights[active])
+        moved = np.max(np.abs(_fitted(design, updated - beta)), axis=1)
         beta = updated
-        if moved <= tolerance:
-            break
+        active &= moved > tolerance
     return beta
 
 
 def _weighted_lstsq(design, y, weights):
-    """Weighted least squares by the normal equations (a handful of well-scaled columns)."""
-    weighted = design * weights[:, None]
-    return np.linalg.solve(weighted.T @ design, weighted.T @ y)
+    """Weighted least squares of each stacked fit by the normal equations (a handful of
+    well-scaled columns)."""
+    weighted = _transposed(design * weights[..., None])
+    return np.linalg.solve(weighted @ design, weighted @ y[..., None])[..., 0]
+
+
+def _fitted(design, beta):
+    """design @ β of each stacked fit."""
+    return (design @ beta[..., None])[..., 0]
 
 
 def _huber(residuals, c):

@@ -9,7 +9,10 @@ autoregressive model of the residuals (regression.py), because pulse and
 gauge noise are correlated in time; ``split_holds`` pools that model over all
 holds of a recording, which makes the standard errors much steadier, and gives
 back to it the slow noise that the fitted lines absorbed. The recording is
-averaged into bins once for all holds.
+averaged into bins once for all holds, and the creep lines, their sandwich
+covariances and the short drift lines of all holds are computed together, as
+one stacked problem each (regression.py): what costs is the number of array
+operations, not their length.
 """
 
 from __future__ import annotations
@@ -30,12 +33,15 @@ from estimator.regression import (
     TUKEY_C,
     NoiseModel,
     RobustFit,
+    covariances,
     line_absorption,
     median,
     noise_model,
     restore_absorbed,
-    robust_fit,
+    robust_fits,
     robust_scale,
+    robust_scales,
+    trend_lines,
 )
 
 TRANSIENT_S = 20.0  # the undrained transient lasts a few seconds; skip at least this much
@@ -104,16 +110,37 @@ def split_holds(
     """Split every hold of one recording, with the noise model pooled over all of them (one
     gauge, one noise process: far steadier standard errors than hold by hold). Each entry
     is the split, or the AnalysisError that says why that hold cannot be split."""
+    # Each step runs over the holds still standing; a hold that fails a step keeps its error.
     width = bin_width_s(t_s)
     binned = _binned_span(t_s, circumference_m, holds, width)
-    prepared: list[_Prepared | AnalysisError] = []
-    for hold in holds:
-        try:
-            prepared.append(_prepare(t_s, circumference_m, binned, hold, width))
-        except AnalysisError as error:
-            prepared.append(error)
-    models = _noise_models([p for p in prepared if isinstance(p, _Prepared)])
-    return [p if isinstance(p, AnalysisError) else _finish(p, *models) for p in prepared]
+    windows = [_attempt(_fit_window, binned, hold) for hold in holds]
+    fit_windows = [w for w in windows if isinstance(w, _FitWindow)]
+    creeps = _creep_fits(fit_windows)
+    lines = iter(zip(creeps, _raw_noise(t_s, circumference_m, fit_windows, creeps), strict=True))
+    prepared = [
+        w
+        if isinstance(w, AnalysisError)
+        else _attempt(_prepare, t_s, circumference_m, w, *next(lines), width)
+        for w in windows
+    ]
+    fitted = [p for p in prepared if isinstance(p, _Prepared)]
+    psi_noise, residual_noise = _noise_models(fitted)
+    sandwiches = iter(covariances([p.creep for p in fitted], psi_noise) if fitted else ())
+    trends = iter(_trends([w for p in fitted for w in (p.drift, p.pause_end)], residual_noise))
+    return [
+        p
+        if isinstance(p, AnalysisError)
+        else _finish(p, next(sandwiches), next(trends), next(trends), residual_noise)
+        for p in prepared
+    ]
+
+
+def _attempt(action, *args):
+    """``action(*args)``, or the AnalysisError it raised."""
+    try:
+        return action(*args)
+    except AnalysisError as error:
+        return error
 
 
 def _window_start_s(hold: Hold) -> float:
@@ -151,8 +178,22 @@ class _Prepared:
     artefacts: int
 
 
-def _prepare(t_s, circumference_m, binned, hold: Hold, width: float) -> _Prepared:
-    """The fits of one hold from the raw samples and the bin means ``binned`` = (t, C)."""
+@dataclass(frozen=True)
+class _FitWindow:
+    """The bins (t, C) a hold's split looks at, and which of them the creep line fits."""
+
+    hold: Hold
+    name: str
+    t: np.ndarray
+    c: np.ndarray
+    design: np.ndarray  # [1, t − t_plateau] over the fitted bins
+    fitted_c: np.ndarray
+    fit_start_s: float
+    fit_end_s: float
+
+
+def _fit_window(binned, hold: Hold) -> _FitWindow:
+    """The window of ``hold`` in the bin means ``binned`` = (t, C) and its creep-fit part."""
     name = f"cycle {hold.index + 1} ({hold.pressure_mmhg:.0f} mmHg)"
     fit_start = hold.t_plateau_s + max(TRANSIENT_S, TRANSIENT_FRACTION * hold.hold_s)
     fit_end = hold.t_release_s - (0.0 if hold.truncated else RELEASE_MARGIN_S)
@@ -169,13 +210,41 @@ def _prepare(t_s, circumference_m, binned, hold: Hold, width: float) -> _Prepare
     if np.count_nonzero(in_fit) < MIN_FIT_BINS:
         raise AnalysisError(f"{name}: too few samples between {fit_start:.0f} and {fit_end:.0f} s")
     design = np.column_stack([np.ones(np.count_nonzero(in_fit)), t[in_fit] - hold.t_plateau_s])
-    creep = robust_fit(design, c[in_fit], taper=_taper(design.shape[0]), min_scale=RESOLUTION_M)
-    intercept, slope = creep.coefficients
-    # The raw noise scale, from at most NOISE_SAMPLES evenly spread samples of the window.
-    first, last = np.searchsorted(t_s, [fit_start, fit_end])
-    raw = slice(first, last, max(1, (last - first) // NOISE_SAMPLES))
-    line = intercept + slope * (t_s[raw] - hold.t_plateau_s)
-    baseline, points, drift = _baseline(t, c, t_s, circumference_m, hold, name)
+    return _FitWindow(hold, name, t, c, design, c[in_fit], fit_start, fit_end)
+
+
+def _creep_fits(windows: Sequence[_FitWindow]) -> list[RobustFit]:
+    """The robust creep lines of all holds, fitted together."""
+    if not windows:
+        return []
+    return robust_fits(
+        [w.design for w in windows],
+        [w.fitted_c for w in windows],
+        tapers=[_taper(w.design.shape[0]) for w in windows],
+        min_scale=RESOLUTION_M,
+    )
+
+
+def _raw_noise(t_s, circumference_m, windows: Sequence[_FitWindow], creeps) -> list[float]:
+    """The robust scale of the raw samples about each creep line, from at most
+    NOISE_SAMPLES evenly spread samples of its fit window."""
+    residuals = []
+    for window, creep in zip(windows, creeps, strict=True):
+        first, last = np.searchsorted(t_s, [window.fit_start_s, window.fit_end_s])
+        raw = slice(first, last, max(1, (last - first) // NOISE_SAMPLES))
+        intercept, slope = creep.coefficients
+        line = intercept + slope * (t_s[raw] - window.hold.t_plateau_s)
+        residuals.append(circumference_m[raw] - line)
+    return robust_scales(residuals).tolist()
+
+
+def _prepare(
+    t_s, circumference_m, window: _FitWindow, creep: RobustFit, noise_m: float, width: float
+) -> _Prepared:
+    """The fits of one hold from the raw samples, its window, its creep line and the raw
+    noise scale about that line."""
+    hold, t, c = window.hold, window.t, window.c
+    baseline, points, drift = _baseline(t, c, t_s, circumference_m, hold, window.name)
     return _Prepared(
         hold=hold,
         creep=creep,
@@ -183,9 +252,9 @@ def _prepare(t_s, circumference_m, binned, hold: Hold, width: float) -> _Prepare
         baseline_points=points,
         drift=drift,
         pause_end=_pause_end(t, c, hold),
-        noise_m=robust_scale(circumference_m[raw] - line),
-        fit_start_s=fit_start,
-        fit_end_s=fit_end,
+        noise_m=noise_m,
+        fit_start_s=window.fit_start_s,
+        fit_end_s=window.fit_end_s,
         lags=math.ceil(CORRELATION_S / width),
         least_lags=math.ceil(MIN_CORRELATION_S / width),
         artefacts=_artefacts(creep, width),
@@ -232,8 +301,9 @@ def _noise_models(prepared: Sequence[_Prepared]) -> tuple[NoiseModel, NoiseModel
     return restore_absorbed(psi, kernels), restore_absorbed(residuals, kernels)
 
 
-def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> HoldSplit:
-    covariance = p.creep.covariance(psi_noise)
+def _finish(p: _Prepared, covariance, drift, pause_end, residual_noise: NoiseModel) -> HoldSplit:
+    """The split of one hold, given the sandwich covariance of its creep line and the
+    trends (slope, SE) of its drift and pause-end windows (None where there is none)."""
     intercept, slope = (float(v) for v in p.creep.coefficients)
     slope_se = math.sqrt(covariance[1, 1])
     hold = p.hold
@@ -252,9 +322,9 @@ def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> 
             hold,
             slope,
             slope_se,
-            _trend(p.drift, residual_noise),
+            drift,
             p.artefacts,
-            _trend(p.pause_end, residual_noise),
+            pause_end,
         ),
         delta_c_undrained_se_m=math.sqrt(
             residual_noise.variance_of_mean(p.baseline_points) + covariance[0, 0]
@@ -262,14 +332,15 @@ def _finish(p: _Prepared, psi_noise: NoiseModel, residual_noise: NoiseModel) -> 
     )
 
 
-def _trend(window, noise: NoiseModel) -> tuple[float, float] | None:
-    """(slope, SE) of the least-squares line through a short (t, C) window, or None."""
-    if window is None:
-        return None
-    t, c = window
-    centred = t - t.mean()
-    slope = float(centred @ (c - c.mean()) / (centred @ centred))
-    return slope, math.sqrt(noise.variance_of_slope(t))
+def _trends(windows, noise: NoiseModel) -> list[tuple[float, float] | None]:
+    """(slope, SE) of the least-squares line through each short (t, C) window, or None
+    where the window is None."""
+    present = [w for w in windows if w is not None]
+    if not present:
+        return [None] * len(windows)
+    slopes, errors = trend_lines(present, noise)
+    found = iter(zip(slopes.tolist(), errors.tolist(), strict=True))
+    return [None if w is None else next(found) for w in windows]
 
 
 def _baseline(t, c, t_s, circumference_m, hold, name) -> tuple[float, int, tuple | None]:

@@ -99,10 +99,11 @@ def _mapped_index(wanted: str | int, channel: str, headers: Sequence[ColumnHeade
     )
 
 
-def _detected_index(channel: str, headers: Sequence[ColumnHeader], taken: set[int]) -> int | None:
-    named = [
-        i for i, h in enumerate(headers) if i not in taken and channels_named(h.label) == {channel}
-    ]
+def _detected_index(
+    channel: str, headers: Sequence[ColumnHeader], named_by: Sequence[set[str]], taken: set[int]
+) -> int | None:
+    """The one free column whose name says ``channel`` alone (``named_by``: what each says)."""
+    named = [i for i, says in enumerate(named_by) if i not in taken and says == {channel}]
     if len(named) > 1:
         names = ", ".join(repr(headers[i].name) for i in named)
         raise RecordingError(
@@ -128,9 +129,10 @@ def assign_channels(
     if len(taken) < len(mapped):
         raise RecordingError("the mapping puts two channels in the same column")
     chosen = dict(mapped)
+    named_by = [channels_named(header.label) for header in headers]
     for channel in CHANNELS:
         if channel not in chosen:
-            index = _detected_index(channel, headers, taken)
+            index = _detected_index(channel, headers, named_by, taken)
             if index is not None:
                 chosen[channel] = index
                 taken.add(index)

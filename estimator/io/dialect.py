@@ -43,6 +43,8 @@ def text_lines(text: str) -> list[str]:
 
 
 def split_fields(line: str, sep: str) -> list[str]:
+    if line and '"' not in line:  # without quotes the csv module would split just the same
+        return [cell.strip() for cell in line.split(sep)]
     try:
         fields = next(csv.reader([line], delimiter=sep), [])
     except csv.Error:  # a NUL or stray quote: fields are then what lies between separators

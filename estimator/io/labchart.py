@@ -171,7 +171,8 @@ def _parse_block(
     if is_clock_column(series):
         seconds, wraps = clock_seconds(series, TIME_HEADER, rows)
         return _Parsed(seconds, channels, "time column (hh:mm:ss)", wraps)
-    return _Parsed(numeric_values(series, TIME_HEADER, rows, decimal), channels, "time column (s)")
+    t_s, _ = numeric_values(series, TIME_HEADER, rows, decimal)
+    return _Parsed(t_s, channels, "time column (s)")
 
 
 def _edges(t_s: np.ndarray) -> tuple[float, float]:

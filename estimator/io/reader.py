@@ -60,18 +60,23 @@ def read_recording(
     columns = assign_channels(table.headers, mapping)
     pressure_unit = _pressure_unit(columns["pressure"]) if "pressure" in columns else None
     warnings = list(table.warnings)
-    t_s, time_text = _time_s(table, columns["time"], warnings)
-    values = {
+    (t_s, time_complete), time_text = _time_s(table, columns["time"], warnings)
+    numbers = {
         channel: _numbers(table, columns[channel]) for channel in columns if channel != "time"
     }
-    t_s, values = _time_axis(t_s, values, table, columns["time"], time_text, warnings)
-    t_s, values = _repair_missing(t_s, values, columns, warnings)
+    values = {channel: v for channel, (v, _) in numbers.items()}
+    t_s, values = _time_axis(
+        t_s, values, table, columns["time"], time_text, warnings, time_complete
+    )
+    incomplete = [channel for channel, (_, complete) in numbers.items() if not complete]
+    t_s, values = _repair_missing(t_s, values, incomplete, columns, warnings)
     check_duration(t_s)
     circumference = columns["circumference"]
     c_m, absolute, c_text = _circumference_m(
         values["circumference"], circumference, mapping, initial_circumference_mm
     )
-    c_m, spike_warnings = repair_spikes(t_s, c_m)
+    # The circumference in m is a new array, not a view of the file's cells: repair it in place.
+    c_m, spike_warnings = repair_spikes(t_s, c_m, overwrite=True)
     read_as = {"time": time_text, "circumference": c_text}
     p_pa = None
     if pressure_unit is not None:
@@ -100,26 +105,28 @@ def _read_table(opened: Source, mapping: ColumnMapping) -> RawTable:
     return read_delimited(opened, has_mapping=not mapping.is_empty)
 
 
-def _numbers(table: RawTable, column: ChannelColumn) -> np.ndarray:
+def _numbers(table: RawTable, column: ChannelColumn) -> tuple[np.ndarray, bool]:
     return numeric_values(table.frame[column.index], column.header, table.rows, table.decimal)
 
 
-def _time_s(table: RawTable, column: ChannelColumn, warnings: list[str]) -> tuple[np.ndarray, str]:
-    """The time column in seconds and how it was read."""
+def _time_s(
+    table: RawTable, column: ChannelColumn, warnings: list[str]
+) -> tuple[tuple[np.ndarray, bool], str]:
+    """The time column in seconds, whether no time is known missing, and how it was read."""
     series = table.frame[column.index]
     if column.unit == "hh:mm:ss" or (column.unit is None and is_clock_column(series)):
         seconds, wrap_warnings = clock_seconds(series, column.header, table.rows)
         warnings += wrap_warnings
-        return seconds, "hh:mm:ss"
-    values = _numbers(table, column)
+        return (seconds, False), "hh:mm:ss"
+    values, complete = _numbers(table, column)
     if column.unit is None:
         warnings.append(
             f"the time column {column.header.name!r} gives no unit: seconds were assumed "
             f"(give the unit with --map time={column.header.name}:UNIT if that is wrong)"
         )
-        return values, ASSUMED_SECONDS
+        return (values, complete), ASSUMED_SECONDS
     factor = TIME_S_PER_UNIT[column.unit]
-    return (values * factor if factor != 1.0 else values), column.unit
+    return (values * factor if factor != 1.0 else values, complete), column.unit
 
 
 def _select(t_s: np.ndarray, values: dict[str, np.ndarray], rows) -> tuple:
@@ -133,8 +140,12 @@ def _time_axis(
     time: ChannelColumn,
     time_text: str,
     warnings: list[str],
+    time_complete: bool,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Rows with a time, in strictly increasing order, at a plausible sampling rate."""
+    """Rows with a time, in strictly increasing order, at a plausible sampling rate.
+
+    ``time_complete`` says no time is missing, which spares looking for the rows without one.
+    """
     name = time.header.name
     if t_s.size and all(np.isnan(v[-1]) for v in (t_s, *values.values())):
         filled = ~np.isnan(t_s)
@@ -142,7 +153,7 @@ def _time_axis(
             filled |= ~np.isnan(v)
         kept = slice(0, t_s.size - trailing_empty_rows(filled))
         t_s, values = _select(t_s, values, kept)
-    row_of, dropped = rows_with_time(t_s, name, table.rows)
+    row_of, dropped = (None, []) if time_complete else rows_with_time(t_s, name, table.rows)
     if row_of is not None:
         warnings += dropped
         t_s, values = _select(t_s, values, row_of)
@@ -156,13 +167,18 @@ def _time_axis(
 def _repair_missing(
     t_s: np.ndarray,
     values: dict[str, np.ndarray],
+    incomplete: list[str],
     columns: dict[str, ChannelColumn],
     warnings: list[str],
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Interpolate short holes in each channel; cut the longer ones from every channel."""
+    """Interpolate short holes in each channel; cut the longer ones from every channel.
+
+    Only the ``incomplete`` channels can have holes: the others had no missing value.
+    """
     drop = None
-    repaired = {}
-    for channel, v in values.items():
+    repaired = dict(values)
+    for channel in incomplete:
+        v = values[channel]
         what = f"{channel} (column {columns[channel].header.name!r})"
         repaired[channel], dropped, notes = repair_missing(t_s, v, what)
         warnings += notes
@@ -187,8 +203,11 @@ def _circumference_m(
         check_circumference(c_m, "change", name)
         return c_m, False, "% change"
     c_m = values * CIRCUMFERENCE_M_PER_UNIT[unit]
-    kind = mapping.circumference_kind or circumference_kind(c_m, name, column.change_by_name)
-    check_circumference(c_m, kind, name)
+    kind = mapping.circumference_kind
+    if kind is None:
+        kind = circumference_kind(c_m, name, column.change_by_name)
+    else:
+        check_circumference(c_m, kind, name)
     assumed = "" if column.unit else ", unit told from the values"
     return c_m, kind == "absolute", f"{unit}, {kind}{assumed}"
 

@@ -71,8 +71,12 @@ def _not_a_change(circumference_m: np.ndarray) -> str | None:
 
 
 def circumference_kind(circumference_m: np.ndarray, column: str, by_name: bool) -> str:
-    """ "absolute" or "change", from the name when it says change, else from the values."""
+    """ "absolute" or "change", from the name when it says change, else from the values.
+
+    Either way the values are then known to fit the kind (``check_circumference``).
+    """
     if by_name:
+        check_circumference(circumference_m, "change", column)
         return "change"
     level = typical(circumference_m)
     if is_leg_circumference(level):

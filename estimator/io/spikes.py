@@ -5,9 +5,9 @@ level it left within half a second. The undrained drop at each inflation
 (several mm over ~5 s) is slower and, above all, persists; the arterial
 pulse (~0.1 mm at ~1 Hz) is far too small. Both are left untouched.
 
-Cost is O(n) with a handful of vectorised passes: a lagged difference and a
-median over a subsample of it; the per-spike work touches only the few
-candidate stretches.
+Cost is O(n) with one vectorised pass, a lagged difference taken in
+cache-sized chunks, and a median over a subsample of it; the per-spike work
+touches only the few candidate stretches.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ NOISE_FACTOR = 8.0  # times the robust scale of the lagged difference
 RETURN_FRACTION = 0.3  # the level after differs from the level before by less than this
 MAD_TO_SIGMA = 1.4826
 SUBSAMPLE = 10_000
+CHUNK = 32_768  # samples of the lagged difference taken at a time (256 kB)
 LISTED = 3
 
 
@@ -45,29 +46,54 @@ def _window_extremes(
     return np.abs(values[index] - level[:, None]).max(axis=1)
 
 
+def _lagged_jumps(c_m: np.ndarray, lag: int, first: int, stop: int, out: np.ndarray) -> np.ndarray:
+    """|C[i + lag] - C[i]| for i in [first, stop), written to ``out``."""
+    jumps = out[: stop - first]
+    np.subtract(c_m[first + lag : stop + lag], c_m[first:stop], out=jumps)
+    return np.abs(jumps, out=jumps)
+
+
+def _fast_changes(c_m: np.ndarray, lag: int, threshold: float) -> np.ndarray:
+    """Indices i where |C[i + lag] - C[i]| exceeds the threshold, in order.
+
+    The lagged difference is taken a chunk at a time in one reused buffer,
+    which stays in the processor cache: over the whole recording at once,
+    writing a fresh array of its size costs more than the arithmetic.
+    """
+    size = c_m.size - lag
+    buffer = np.empty(min(CHUNK, size))
+    found = [np.empty(0, dtype=np.intp)]
+    for first in range(0, size, CHUNK):
+        jumps = _lagged_jumps(c_m, lag, first, min(first + CHUNK, size), buffer)
+        found.append(np.flatnonzero(jumps > threshold) + first)
+    return np.concatenate(found)
+
+
 def _candidate_stretches(
     t_s: np.ndarray, c_m: np.ndarray, lag: int
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Stretches where C changes by more than the threshold within ``lag`` samples."""
-    jumps = np.subtract(c_m[lag:], c_m[:-lag])
-    np.abs(jumps, out=jumps)
-    spread = np.median(jumps[:: max(1, jumps.size // SUBSAMPLE)])
-    threshold = max(NOISE_FACTOR * MAD_TO_SIGMA * float(spread), MIN_SPIKE_M)
-    none = np.empty(0, dtype=np.intp)
-    if not jumps.max() > threshold:  # the usual case: one pass, no further array
-        return none, none, threshold
-    fast = np.flatnonzero(jumps > threshold)
+    step = max(1, (c_m.size - lag) // SUBSAMPLE)
+    sampled = np.abs(np.subtract(c_m[lag:][::step], c_m[:-lag][::step]))
+    threshold = max(NOISE_FACTOR * MAD_TO_SIGMA * float(np.median(sampled)), MIN_SPIKE_M)
+    fast = _fast_changes(c_m, lag, threshold)
+    if fast.size == 0:
+        return fast, fast, threshold
     # Rise and fall of one spike are less than MAX_SPIKE_S apart.
     opens = np.concatenate(([True], np.diff(t_s[fast]) > MAX_SPIKE_S))
     closes = np.concatenate((opens[1:], [True]))
     return fast[opens], fast[closes] + lag, threshold
 
 
-def repair_spikes(t_s: np.ndarray, c_m: np.ndarray) -> tuple[np.ndarray, list[str]]:
+def repair_spikes(
+    t_s: np.ndarray, c_m: np.ndarray, *, overwrite: bool = False
+) -> tuple[np.ndarray, list[str]]:
     """Replace motion spikes by a straight line between the levels around them.
 
     Returns the circumference (the input itself when nothing was found) and
-    the warnings describing what was replaced.
+    the warnings describing what was replaced. With ``overwrite`` the
+    replaced samples are written into ``c_m`` itself, sparing a copy.
+    ``c_m`` has no missing values: they are repaired or cut before.
     """
     if c_m.size < 3:
         return c_m, []
@@ -95,7 +121,7 @@ def repair_spikes(t_s: np.ndarray, c_m: np.ndarray) -> tuple[np.ndarray, list[st
     replaced = indices(start + 1, stop)
     knots_t = np.column_stack((t_s[start], t_s[stop])).ravel()
     knots_c = np.column_stack((before[is_spike], after[is_spike])).ravel()
-    repaired = c_m.copy()
+    repaired = c_m if overwrite else c_m.copy()
     repaired[replaced] = np.interp(t_s[replaced], knots_t, knots_c)
     return repaired, [_describe(t_s[begin[is_spike]], excursion[is_spike])]
 

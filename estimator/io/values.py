@@ -24,30 +24,34 @@ def _text_cells(series: pd.Series) -> pd.Series:
     return text.mask(text.isin(MISSING_MARKS))
 
 
-def _reject_infinite(values: np.ndarray, header: ColumnHeader, rows: RowLocator) -> np.ndarray:
-    """``values`` unchanged, or an error at the first infinite one ("inf", "1e999")."""
-    if np.isfinite(np.sum(values)):  # the usual case: one pass, no temporary array
-        return values
+def _check_finite(values: np.ndarray, header: ColumnHeader, rows: RowLocator) -> bool:
+    """An error at the first infinite value ("inf", "1e999"); else whether ``values`` are
+    known to have no missing one (False: there may be some)."""
+    # A NaN or an infinity makes the sum non-finite: the usual case takes one pass and no
+    # temporary array (an overflowing sum of finite values is looked at one by one).
+    if np.isfinite(np.sum(values)):
+        return True
     infinite = np.isinf(values)
     if infinite.any():
         row = _first_row(infinite)
         raise RecordingError(
             f"{rows.where(row)}, column {header.name!r}: the value {values[row]} is not finite"
         )
-    return values
+    return False
 
 
 def numeric_values(
     series: pd.Series, header: ColumnHeader, rows: RowLocator, decimal: str
-) -> np.ndarray:
-    """The column as float64 with NaN for missing cells.
+) -> tuple[np.ndarray, bool]:
+    """The column as float64 with NaN for missing cells, and whether none is known missing.
 
     Numbers pandas already parsed pass through untouched (the fast path);
     a text column is converted here so that the first non-numeric cell can
     be named by line and column.
     """
     if pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series):
-        return _reject_infinite(series.to_numpy(dtype=np.float64), header, rows)
+        values = series.to_numpy(dtype=np.float64)
+        return values, _check_finite(values, header, rows)
     text = _text_cells(series)
     if decimal == ",":
         text = text.str.replace(",", ".", regex=False)
@@ -58,7 +62,8 @@ def numeric_values(
         raise RecordingError(
             f"{rows.where(row)}, column {header.name!r}: {series.iloc[row]!r} is not a number"
         )
-    return _reject_infinite(numbers.to_numpy(dtype=np.float64, na_value=np.nan), header, rows)
+    values = numbers.to_numpy(dtype=np.float64, na_value=np.nan)
+    return values, _check_finite(values, header, rows)
 
 
 def _first_text(series: pd.Series) -> str | None:
