@@ -17,6 +17,26 @@ def radial_velocity(circumference_slope_m_per_s):
     return np.asarray(circumference_slope_m_per_s) / (2 * math.pi)
 
 
+def _darcy_factor(
+    pressure_pa,
+    loaded_radius_m,
+    core_radius_m,
+    loaded_half_length_m,
+    drainage_length_m,
+    m,
+    viscosity_pa_s,
+):
+    """η r_e B (B + 2b) / (M P (r_e² − r_0²)): eq. 22's factor, so that k = −factor · v."""
+    B, b = loaded_half_length_m, drainage_length_m
+    return (
+        viscosity_pa_s
+        * loaded_radius_m
+        * B
+        * (B + 2 * b)
+        / (m * pressure_pa * (loaded_radius_m**2 - core_radius_m**2))
+    )
+
+
 def permeability_eq22(
     velocity_m_per_s,
     pressure_pa,
@@ -28,12 +48,14 @@ def permeability_eq22(
     viscosity_pa_s,
 ):
     """k = − η r_e v B (B + 2b) / (M P (r_e² − r_0²)) (METHOD.md eq. 22)."""
-    return -velocity_m_per_s / (
-        m
-        * pressure_pa
-        * _mobility_factor(
-            loaded_radius_m, core_radius_m, loaded_half_length_m, drainage_length_m, viscosity_pa_s
-        )
+    return -velocity_m_per_s * _darcy_factor(
+        pressure_pa,
+        loaded_radius_m,
+        core_radius_m,
+        loaded_half_length_m,
+        drainage_length_m,
+        m,
+        viscosity_pa_s,
     )
 
 
@@ -48,16 +70,12 @@ def velocity_eq22(
     viscosity_pa_s,
 ):
     """The squeeze model run forwards: METHOD.md eq. 22 solved for v given k and M."""
-    return (
-        -permeability_m2
-        * m
-        * pressure_pa
-        * _mobility_factor(
-            loaded_radius_m, core_radius_m, loaded_half_length_m, drainage_length_m, viscosity_pa_s
-        )
+    return -permeability_m2 / _darcy_factor(
+        pressure_pa,
+        loaded_radius_m,
+        core_radius_m,
+        loaded_half_length_m,
+        drainage_length_m,
+        m,
+        viscosity_pa_s,
     )
-
-
-def _mobility_factor(r_e, r_0, B, b, viscosity_pa_s):
-    """(r_e² − r_0²) / (η r_e B (B + 2b)): eq. 22 is v = −k M P × this."""
-    return (r_e**2 - r_0**2) / (viscosity_pa_s * r_e * B * (B + 2 * b))
