@@ -7,7 +7,9 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint install
+CHROMIUM := /usr/bin/chromium
+
+.PHONY: run test lint install browser
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,5 +29,13 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
 
-test: lint
+# The browser tests drive Debian's Chromium (a test tool's own browser download fails
+# offline). Installed here when missing; without it they are skipped, and fail under CI.
+browser:
+	@test -x $(CHROMIUM) \
+	  || apt-get install -y -qq chromium >/dev/null 2>&1 \
+	  || (apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null 2>&1) \
+	  || echo "note: could not install Debian's chromium (needs root and apt); browser tests will be skipped"
+
+test: lint browser
 	$(BIN)/python -m pytest

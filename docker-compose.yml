@@ -1,5 +1,5 @@
-# Production-like deployment: PostgreSQL, Redis, a one-shot migration, the API
-# and a worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) and
+# Production-like deployment: PostgreSQL, Redis, a one-shot migration, the API,
+# an analysis worker and a simulation worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) and
 # CHAMBERLAB_DB_PASSWORD (URL-safe characters) in the environment or in a .env
 # file beside this file, then:  docker compose up -d --build
 name: chamberlab
@@ -95,6 +95,21 @@ services:
       timeout: 15s
       retries: 5
       start_period: 20s
+    restart: unless-stopped
+
+  simulation-worker:
+    build: .
+    image: chamberlab:latest
+    # Patient-specific simulations take minutes: their own worker, so analyses keep flowing.
+    command: ["chamberlab", "worker", "--queue", "simulation", "--concurrency", "1", "--no-sweeper"]
+    environment: *chamberlab-env
+    volumes:
+      - rawdata:/data
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
     restart: unless-stopped
 
 volumes:

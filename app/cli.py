@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from app import commands as service_commands
+from app.backup import commands as backup_commands
 from app.users import commands as user_commands
 from estimator import cli as estimator_cli
 from simulator import cli as simulator_cli
@@ -23,6 +24,7 @@ COMMAND_MODULES = (
     simulator_cli,
     user_commands,
     service_commands,
+    backup_commands,
 )
 
 EXIT_USAGE = 2

@@ -37,9 +37,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     worker = subparsers.add_parser(
         "worker",
-        help="start a Celery worker for the analysis queue (needs CHAMBERLAB_REDIS_URL)",
+        help="start a Celery worker for the analysis or the simulation queue "
+        "(needs CHAMBERLAB_REDIS_URL)",
     )
     worker.add_argument("--concurrency", type=int, default=2, help="worker processes")
+    worker.add_argument(
+        "--queue",
+        choices=("analysis", "simulation"),
+        default="analysis",
+        help="the queue to consume: analyses (seconds each) or patient-specific simulations "
+        "(minutes each; give them workers of their own so that analyses keep flowing)",
+    )
     worker.add_argument(
         "--no-sweeper",
         action="store_true",
@@ -95,11 +103,12 @@ def worker_command(args: argparse.Namespace) -> int:
     prepare_database(settings)
 
     queues = QueueSettings()
+    queue = queues.simulation_queue if args.queue == "simulation" else queues.analysis_queue
     argv = [
         "worker",
         f"--loglevel={args.loglevel}",
         f"--concurrency={args.concurrency}",
-        f"--queues={queues.analysis_queue}",
+        f"--queues={queue}",
     ]
     if not args.no_sweeper:
         schedule = Path(settings.data_dir) / "celerybeat-schedule"

@@ -7,8 +7,8 @@ import logging
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
-from sqlalchemy.exc import IntegrityError
+from fastapi.responses import JSONResponse, Response
+from sqlalchemy.exc import IntegrityError, InterfaceError, OperationalError
 from starlette.exceptions import HTTPException
 
 from app.analysis.api import router as analysis_router
@@ -20,9 +20,15 @@ from app.core.schemas import ErrorBody
 from app.exports.api import router as exports_router
 from app.patients.api import router as patients_router
 from app.recordings.api import router as recordings_router
+from app.recordings.service import DuplicateRecordingError
+from app.simulations.api import router as simulations_router
 from app.trends.api import router as trends_router
 from app.users.api import router as users_router
 from app.visits.api import router as visits_router
+from app.web.errors import error_page, is_page_request
+from app.web.headers import security_headers
+from app.web.routes import PAGE_ROUTERS
+from app.web.static import mount_static
 from estimator import __version__
 
 API_PREFIX = "/api/v1"
@@ -35,6 +41,7 @@ ROUTERS = (
     audit_router,
     recordings_router,
     analysis_router,
+    simulations_router,
     trends_router,
     exports_router,
 )
@@ -53,8 +60,10 @@ def error_body(code: str, message: str) -> dict[str, str]:
     return {"code": code, "detail": message}
 
 
-async def domain_error(_request: Request, error: Exception) -> JSONResponse:
+async def domain_error(request: Request, error: Exception) -> Response:
     assert isinstance(error, DomainError)
+    if is_page_request(request):
+        return error_page(request, error.status_code, error.message)
     headers = {"WWW-Authenticate": "Bearer"} if isinstance(error, AuthenticationError) else None
     return JSONResponse(
         error_body(error.code, error.message), status_code=error.status_code, headers=headers
@@ -63,33 +72,83 @@ async def domain_error(_request: Request, error: Exception) -> JSONResponse:
 
 # Codes for the answers the framework itself gives (unknown path, upload too large, ...).
 HTTP_CODES = {404: "not_found", 405: "method_not_allowed", 413: "payload_too_large"}
+PAGE_MESSAGES = {
+    404: "There is no such page, or the record it showed no longer exists.",
+    405: "This address cannot be used that way.",
+}
 
 
-async def http_error(_request: Request, error: Exception) -> JSONResponse:
+def invalid_fields_message(error: RequestValidationError) -> str:
+    fields = sorted({str(problem["loc"][-1]) for problem in error.errors() if problem.get("loc")})
+    named = ", ".join(fields) if fields else "the request"
+    return f"These values could not be used: {named}. Go back, correct them and try again."
+
+
+async def http_error(request: Request, error: Exception) -> Response:
     assert isinstance(error, HTTPException)
+    if is_page_request(request):
+        return error_page(
+            request, error.status_code, PAGE_MESSAGES.get(error.status_code, str(error.detail))
+        )
     code = HTTP_CODES.get(error.status_code, "http_error")
     return JSONResponse(
         error_body(code, str(error.detail)), status_code=error.status_code, headers=error.headers
     )
 
 
-async def invalid_request(_request: Request, error: Exception) -> JSONResponse:
+async def invalid_request(request: Request, error: Exception) -> Response:
     assert isinstance(error, RequestValidationError)
+    if is_page_request(request):
+        return error_page(request, 422, invalid_fields_message(error))
     # FastAPI's list of field errors, with the same "code" key as every other error answer.
     body = {"code": "invalid_request", "detail": jsonable_encoder(error.errors())}
     return JSONResponse(body, status_code=422)
 
 
-async def integrity_error(_request: Request, error: Exception) -> JSONResponse:
+async def integrity_error(request: Request, error: Exception) -> Response:
     # The constraint name is enough for the log; the client learns only that it conflicts.
     logger.info("integrity error: %s", getattr(error, "orig", error))
+    if is_page_request(request):
+        return error_page(request, 409, "the change conflicts with existing data")
     return JSONResponse(
         error_body("conflict", "the change conflicts with existing data"), status_code=409
     )
 
 
-async def unexpected_error(request: Request, _error: Exception) -> JSONResponse:
+DATABASE_UNAVAILABLE = "the database cannot be reached just now; please try again in a moment"
+RETRY_AFTER_S = "5"
+
+
+async def database_unavailable(request: Request, error: Exception) -> Response:
+    # A lost connection or a restarting server: the pool reconnects by itself (pre-ping).
+    # The driver's message only: the statement's parameters may hold patient data.
+    reason = (str(getattr(error, "orig", error)).splitlines() or ["no message"])[0]
+    logger.warning("database unavailable on %s %s: %s", request.method, request.url.path, reason)
+    headers = {"Retry-After": RETRY_AFTER_S}
+    if is_page_request(request):
+        page = error_page(request, 503, DATABASE_UNAVAILABLE)
+        page.headers.update(headers)
+        return page
+    return JSONResponse(
+        error_body("database_unavailable", DATABASE_UNAVAILABLE), status_code=503, headers=headers
+    )
+
+
+async def duplicate_recording(request: Request, error: Exception) -> Response:
+    assert isinstance(error, DuplicateRecordingError)
+    if is_page_request(request):
+        return error_page(request, error.status_code, error.message)
+    body = {
+        **error_body(error.code, error.message),
+        "existing_recording_id": error.existing_recording_id,
+    }
+    return JSONResponse(body, status_code=error.status_code)
+
+
+async def unexpected_error(request: Request, _error: Exception) -> Response:
     logger.exception("unhandled error on %s %s", request.method, request.url.path)
+    if is_page_request(request):
+        return error_page(request, 500, "the page could not be shown because of an internal error")
     return JSONResponse(error_body("internal_error", "internal server error"), status_code=500)
 
 
@@ -106,9 +165,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings or get_settings()
     for router in ROUTERS:
         app.include_router(router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
+    for router in PAGE_ROUTERS:
+        app.include_router(router)
+    mount_static(app)
+    app.middleware("http")(security_headers)
     app.add_exception_handler(DomainError, domain_error)
     app.add_exception_handler(HTTPException, http_error)
     app.add_exception_handler(RequestValidationError, invalid_request)
+    app.add_exception_handler(DuplicateRecordingError, duplicate_recording)
     app.add_exception_handler(IntegrityError, integrity_error)
+    app.add_exception_handler(OperationalError, database_unavailable)
+    app.add_exception_handler(InterfaceError, database_unavailable)
     app.add_exception_handler(Exception, unexpected_error)
     return app

@@ -22,7 +22,7 @@ from estimator.recording import Recording
 from estimator.split import HoldSplit, split_holds
 from estimator.squeeze import permeability_eq22, radial_velocity
 from estimator.tube import axial_stretch, loaded_radius, shear_modulus_eq20, shear_modulus_eq21
-from estimator.uncertainty import permeability_interval, shear_modulus_interval
+from estimator.uncertainty import permeability_interval, shear_modulus_intervals
 from estimator.units import M_PER_MM, PA_PER_KPA
 from estimator.version import __version__
 
@@ -200,9 +200,9 @@ def analyze(
             f"{len(holds)} holds found but the protocol lists {len(params.pressures_mmhg)} "
             f"pressures: the first {len(holds)} were used"
         )
-    splits = split_holds(recording.t_s, recording.circumference_m, holds)
+    splits = split_holds(recording.t_s, recording.circumference_m, holds, bins=recording.binned)
     report(0.9)
-    cycles = []
+    analysed = []
     for hold, split in zip(holds, splits, strict=True):
         if isinstance(split, AnalysisError):
             warnings.append(f"{split}; the cycle is left out")
@@ -214,7 +214,8 @@ def analyze(
                 "mm); the cycle is left out"
             )
             continue
-        cycles.append(_cycle_result(hold, split, geometry, params))
+        analysed.append((hold, split))
+    cycles = _cycle_results(analysed, geometry, params)
     if not cycles:
         raise AnalysisError(
             "no cycle could be analysed: " + "; ".join(warnings[len(recording.warnings) :])
@@ -232,11 +233,33 @@ def analyze(
     return result
 
 
-def _cycle_result(
-    hold: Hold, split: HoldSplit, geometry: Geometry, params: AnalysisParams
-) -> CycleResult:
-    """μ by eq. 21 and eq. 20, χ by eq. 5, v and (when it creeps) k by eq. 22."""
-    R_e, r0 = geometry.outer_radius_m, geometry.core_radius_m
+def _cycle_results(
+    analysed: list[tuple[Hold, HoldSplit]], geometry: Geometry, params: AnalysisParams
+) -> list[CycleResult]:
+    """The result of each analysed (hold, split); GeometryError at the first drop larger
+    than the tissue layer. The μ intervals of all cycles are computed together (a few
+    array operations for all, where each cycle alone costs as many)."""
+    for hold, split in analysed:
+        _check_drop(hold, split, geometry)
+    if not analysed:
+        return []
+    low, high = shear_modulus_intervals(
+        np.array([hold.pressure_pa for hold, _ in analysed]),
+        geometry,
+        np.array([split.delta_c_undrained_m for _, split in analysed]),
+        np.array([split.delta_c_undrained_se_m for _, split in analysed]),
+        params.r0_uncertainty_mm * M_PER_MM,
+    )
+    return [
+        _cycle_result(hold, split, geometry, params, interval)
+        for (hold, split), interval in zip(
+            analysed, zip(low.tolist(), high.tolist(), strict=True), strict=True
+        )
+    ]
+
+
+def _check_drop(hold: Hold, split: HoldSplit, geometry: Geometry) -> None:
+    """GeometryError when the undrained drop is larger than the tissue layer."""
     drop_radius = split.delta_c_undrained_m / (2 * math.pi)
     if drop_radius >= geometry.layer_thickness_m:
         raise GeometryError(
@@ -246,37 +269,59 @@ def _cycle_result(
             f"R_e − R_0 = {geometry.layer_thickness_m / M_PER_MM:.1f} mm; check R_0 (or the "
             "thickness) and the circumference"
         )
+
+
+def split_shear_modulus(split: HoldSplit, pressure_pa: float, geometry: Geometry) -> float:
+    """μ by eq. 21 from one hold's undrained drop (also applied by the simulator's
+    calibration to simulated curves)."""
+    r_e = loaded_radius(geometry.outer_radius_m, split.delta_c_undrained_m)
+    return float(
+        shear_modulus_eq21(pressure_pa, geometry.outer_radius_m, geometry.core_radius_m, r_e)
+    )
+
+
+def split_permeability(
+    split: HoldSplit, pressure_pa: float, geometry: Geometry, m: float, viscosity_pa_s: float
+) -> float:
+    """k by eq. 22 from one hold's creep slope with the constant M, whether or not the creep
+    is significant (the caller decides whether it may be reported)."""
+    return float(
+        permeability_eq22(
+            radial_velocity(split.slope_m_per_s),
+            pressure_pa,
+            loaded_radius(geometry.outer_radius_m, split.delta_c_undrained_m),
+            geometry.core_radius_m,
+            geometry.loaded_half_length_m,
+            geometry.drainage_length_m,
+            m,
+            viscosity_pa_s,
+        )
+    )
+
+
+def _cycle_result(
+    hold: Hold,
+    split: HoldSplit,
+    geometry: Geometry,
+    params: AnalysisParams,
+    mu_ci95_pa: tuple[float, float],
+) -> CycleResult:
+    """μ by eq. 21 and eq. 20, χ by eq. 5, v and (when it creeps) k by eq. 22; the μ
+    interval is given (``_cycle_results``)."""
+    R_e, r0 = geometry.outer_radius_m, geometry.core_radius_m
     r_e = float(loaded_radius(R_e, split.delta_c_undrained_m))
-    v = float(radial_velocity(split.slope_m_per_s))
     k = None
     if split.creep_detected:
-        k = float(
-            permeability_eq22(
-                v,
-                hold.pressure_pa,
-                r_e,
-                r0,
-                geometry.loaded_half_length_m,
-                geometry.drainage_length_m,
-                params.m,
-                params.viscosity_pa_s,
-            )
-        )
+        k = split_permeability(split, hold.pressure_pa, geometry, params.m, params.viscosity_pa_s)
     return CycleResult(
         hold=hold,
         split=split,
         loaded_radius_m=r_e,
         chi=float(axial_stretch(R_e, r0, r_e)),
-        mu_pa=float(shear_modulus_eq21(hold.pressure_pa, R_e, r0, r_e)),
+        mu_pa=split_shear_modulus(split, hold.pressure_pa, geometry),
         mu_eq20_pa=float(shear_modulus_eq20(hold.pressure_pa, R_e, r0, r_e)),
-        mu_ci95_pa=shear_modulus_interval(
-            hold.pressure_pa,
-            geometry,
-            split.delta_c_undrained_m,
-            split.delta_c_undrained_se_m,
-            params.r0_uncertainty_mm * M_PER_MM,
-        ),
-        velocity_m_per_s=v,
+        mu_ci95_pa=mu_ci95_pa,
+        velocity_m_per_s=float(radial_velocity(split.slope_m_per_s)),
         k_m2=k,
     )
 

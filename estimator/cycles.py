@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
-from estimator.binning import bin_means, bin_width_s
 from estimator.errors import AnalysisError
 from estimator.recording import Recording
+from estimator.regression import median, robust_scale
 from estimator.units import PA_PER_MMHG
 
 DEFAULT_PRESSURES_MMHG = (50.0, 80.0, 100.0, 120.0)
@@ -67,15 +67,15 @@ def detect_holds(
     (without a pressure channel) more than ``pressures_mmhg`` lists."""
     if recording.samples < 2:
         raise AnalysisError("the recording has fewer than two samples: no cycle to analyse")
-    width = bin_width_s(recording.t_s)
-    if recording.pressure_pa is not None:
-        t, (p,) = bin_means(recording.t_s, width, recording.pressure_pa)
+    bins = recording.binned  # shared with the splitting of the holds: binned once
+    t = bins.t_s
+    if bins.pressure_pa is not None:
+        p = bins.pressure_pa
         windows = _windows_from_pressure(t, p)
-        pressures = [float(np.median(p[w.plateau : w.release + 1])) for w in windows]
+        pressures = [median(p[w.plateau : w.release + 1]) for w in windows]
         source = "in the pressure channel (no hold above 10 mmHg for at least 10 s)"
     else:
-        t, (c,) = bin_means(recording.t_s, width, recording.circumference_m)
-        windows = _windows_from_circumference(t, c, width)
+        windows = _windows_from_circumference(t, bins.circumference_m, bins.width_s)
         if len(windows) > len(pressures_mmhg):
             raise AnalysisError(
                 f"found {len(windows)} holds in the circumference signal but the protocol "
@@ -116,10 +116,10 @@ def _windows_from_pressure(t: np.ndarray, p: np.ndarray) -> list[_Window]:
     inflated = p > INFLATED_PA
     runs = _long_runs(t, inflated)
     rest = p[~inflated]
-    base = float(np.median(rest)) if rest.size else 0.0
+    base = median(rest) if rest.size else 0.0
     windows = []
     for start, stop in runs:
-        level = float(np.median(p[start:stop]))
+        level = median(p[start:stop])
         tolerance = max(2.0 * PA_PER_MMHG, PLATEAU_TOLERANCE * (level - base))
         on = start + np.flatnonzero(p[start:stop] >= level - tolerance)
         below = np.flatnonzero(p[: on[0]] <= base + PLATEAU_TOLERANCE * (level - base))
@@ -159,7 +159,7 @@ def _windows_from_circumference(t: np.ndarray, c: np.ndarray, width: float) -> l
         return []
     smooth = median_filter(c, size=2 * round(SPIKE_FILTER_S / width / 2) + 1, mode="nearest")
     step = smooth[lag:] - smooth[:-lag]  # change over the next STEP_WINDOW_S
-    noise = 1.4826 * float(np.median(np.abs(step - np.median(step))))
+    noise = robust_scale(step)
     floor = STEP_NOISE_FACTOR * noise
     fall = max(-STEP_FRACTION * float(np.min(step)), floor)
     rise = max(STEP_FRACTION * float(np.max(step)), floor)

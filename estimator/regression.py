@@ -134,14 +134,18 @@ def covariances(fits: Sequence[RobustFit], psi_noise: NoiseModel) -> np.ndarray:
         weighted
     )
     gamma = _padded(psi_noise.autocovariance, n)
-    # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the influence rows.
+    # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the influence rows, summed
+    # over the lags in the frequency domain (Parseval): Σ_k w_k F_i(k) F_j(k)* with w the
+    # real spectrum of the lag weights, one product of spectra instead of an inverse FFT per
+    # pair of rows.
     size = _fft_size(n)
     f = np.fft.rfft(influence, size)
-    lags = np.fft.irfft(f[:, :, None, :] * np.conj(f[:, None, :, :]), size)
     weights = np.zeros(size)
     weights[:n] = gamma
     weights[size - n + 1 :] = gamma[1:][::-1]
-    middle = lags @ weights
+    spectrum = np.fft.rfft(weights).real / size
+    spectrum[1 : size // 2] *= 2  # the half-spectrum stands for the bins ±k
+    middle = ((f * spectrum) @ _transposed(np.conj(f))).real
     # The AR model may credit negative correlation with cancelling noise; never let it
     # claim less than the unpredictable part alone would give as white noise.
     white = psi_noise.innovation_variance * (influence @ _transposed(influence))
@@ -232,10 +236,12 @@ def restore_absorbed(model: NoiseModel, kernels: Sequence[np.ndarray]) -> NoiseM
         return model
     count = model.autocovariance.size
     pooled, pairs = np.zeros((lags, count)), np.zeros(lags)
-    for kernel in kernels:
+    # Fits of one protocol share their length and so their (cached) kernel: pool each
+    # distinct kernel once, weighted by how many fits it serves.
+    for kernel, uses in _distinct(kernels):
         known = min(kernel.shape[1], count)
-        pooled[:, :known] += kernel[:lags, :known]
-        pairs += np.maximum(kernel.shape[1] - np.arange(lags), 0)
+        pooled[:, :known] += uses * kernel[:lags, :known]
+        pairs += uses * np.maximum(kernel.shape[1] - np.arange(lags), 0)
     pooled /= np.maximum(pairs, 1)[:, None]
     current = model
     for _ in range(RESTORE_ITERATIONS):
@@ -248,6 +254,14 @@ def restore_absorbed(model: NoiseModel, kernels: Sequence[np.ndarray]) -> NoiseM
         if step <= RESTORE_TOLERANCE * target[0]:
             break
     return current
+
+
+def _distinct(arrays: Sequence[np.ndarray]) -> list[tuple[np.ndarray, int]]:
+    """Each distinct array object of ``arrays`` once, with how often it occurs."""
+    counts: dict[int, list] = {}
+    for array in arrays:
+        counts.setdefault(id(array), [array, 0])[1] += 1
+    return [(array, uses) for array, uses in counts.values()]
 
 
 def _extended(polynomial: np.ndarray, variance: float, head: np.ndarray, count: int):
@@ -324,23 +338,26 @@ def robust_fits(
     criterion."""
     if tapers is None:
         tapers = [np.ones_like(y) for y in ys]
-    real, (x, y, prior) = _stacked(designs, ys, tapers)
+    real, (design, y, prior) = _stacked(designs, ys, tapers)
     counts = np.count_nonzero(real, axis=1)
+    # The design's columns as rows (fits × p × n, contiguous): weighting them and the
+    # products with them cost a fraction of what the points-major layout does.
+    columns = np.ascontiguousarray(_transposed(design))
 
     def scales(beta):  # robust scales of the residuals, at least min_scale
-        return np.maximum(_robust_scales(y - _fitted(x, beta), real, counts), min_scale)
+        return np.maximum(row_robust_scales(y - _fitted(columns, beta), real, counts), min_scale)
 
     def stage(beta, scale, weight, c, tolerance):  # IRLS for the fits with a positive scale
         positive = scale > 0
         c = np.where(positive, c * scale, 1.0)[:, None]  # 1.0: a placeholder, never used
-        return _irls(x, y, beta, lambda r: prior * weight(r, c), tolerance * scale, positive)
+        return _irls(columns, y, beta, lambda r: prior * weight(r, c), tolerance * scale, positive)
 
-    beta = _weighted_lstsq(x, y, prior)
+    beta = _weighted_lstsq(columns, y, prior)
     scale = scales(beta)
     beta = stage(beta, scale, _huber, HUBER_C, START)
     scale = np.where(scale > 0, scales(beta), scale)
     beta = stage(beta, scale, _biweight, TUKEY_C, FINISH)
-    residuals = y - _fitted(x, beta)
+    residuals = y - _fitted(columns, beta)
     c = np.where(scale > 0, TUKEY_C * scale, 1.0)[:, None]
     exact = (scale <= 0)[:, None]  # an exact fit: least squares
     weights = np.where(exact, 1.0, _biweight(residuals, c))
@@ -365,23 +382,30 @@ def robust_fits(
     ]
 
 
+def stacked_rows(rows: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Which entries are real, and the 1-d ``rows`` stacked into one array, zero-padded at
+    the end (for ``row_medians`` and ``row_robust_scales``)."""
+    real, (values,) = _stacked(rows)
+    return real, values
+
+
 def robust_scales(rows: Sequence[np.ndarray]) -> np.ndarray:
     """``robust_scale`` of each of several arrays, all at once."""
     scales = np.zeros(len(rows))
     filled = [i for i, row in enumerate(rows) if row.size]
     if filled:
-        real, (values,) = _stacked([rows[i] for i in filled])
-        scales[filled] = _robust_scales(values, real, np.count_nonzero(real, axis=1))
+        real, values = stacked_rows([rows[i] for i in filled])
+        scales[filled] = row_robust_scales(values, real, np.count_nonzero(real, axis=1))
     return scales
 
 
-def _robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
+def row_robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """``robust_scale`` of each row's first ``counts`` values (``real`` marks them)."""
-    centred = np.abs(residuals - _row_medians(residuals, real, counts)[:, None])
-    return MAD_TO_SIGMA * _row_medians(centred, real, counts)
+    centred = np.abs(residuals - row_medians(residuals, real, counts)[:, None])
+    return MAD_TO_SIGMA * row_medians(centred, real, counts)
 
 
-def _row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
+def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """The median of each row's real values (padding sorts last, as +inf). A full sort of
     the rows: partial sorting about several positions at once costs more."""
     ordered = np.sort(np.where(real, values, np.inf), axis=1)
@@ -393,41 +417,57 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int =
     """The BIC-best AR(p) model, ``min_order`` ≤ p ≤ ``max_order``, of one or more stretches
     of the same stationary process, fitted by Burg's method over all of them at once (less
     biased than Yule–Walker for strongly correlated wander, and always stationary)."""
-    parts = [s - np.mean(s) for s in segments if s.size > 1]
+    parts = [s for s in segments if s.size > 1]
     if not parts:
         return NoiseModel(np.zeros(1), 0.0)
-    x = np.concatenate(parts)
-    n = x.size
     # One column per stretch, one row per position in it (zero-padded at the end): at order
     # k the points of rows k and below pair with their predecessors, one row up. Padding
     # must add nothing: forward errors are kept zero there, and the predecessors of padding
-    # are left out of the backward sum.
+    # are left out of the backward sum. Each stretch's mean is taken out of its real
+    # points, all stretches at once.
     real, (stacked,) = _stacked(parts)
-    inside = real.T.astype(float)
-    order = int(max(0, min(max_order, min(p.size for p in parts) // POINTS_PER_AR_TERM)))
+    counts = np.array([p.size for p in parts])
+    stacked -= np.where(real, (np.sum(stacked, axis=1) / counts)[:, None], 0.0)
+    n = int(counts.sum())
+    # Stretches of one length (the usual case) leave no padding to keep out of the sums.
+    inside = None if real.all() else real.T.astype(float)
+    order = int(max(0, min(max_order, int(counts.min()) // POINTS_PER_AR_TERM)))
     lowest = min(min_order, order)
-    polynomial = np.ones(1)
-    variance = float(x @ x / n)
-    best = (n * math.log(max(variance, 1e-300)) if lowest == 0 else math.inf, polynomial, variance)
+    variance = float(np.vdot(stacked, stacked) / n)
+    best = (n * math.log(max(variance, 1e-300)) if lowest == 0 else math.inf, 0, variance)
     forward = np.ascontiguousarray(stacked.T)
-    backward = forward.copy()
+    # The updated backward errors go to a spare buffer, swapped in after each order, so that
+    # the forward errors can be updated in place from the old ones (no copies).
+    backward, spare = forward.copy(), np.empty_like(forward)
+    reflections = []
     for k in range(1, order + 1):
         f, b = forward[k:], backward[k - 1 : -1]  # b: the predecessor's backward error
-        energy = np.vdot(f, f) + np.vdot(b * inside[k:], b)
+        energy = np.vdot(f, f) + np.vdot(b if inside is None else b * inside[k:], b)
         reflection = -2 * float(np.vdot(f, b)) / max(float(energy), 1e-300)
-        extended = np.append(polynomial, 0.0)
-        polynomial = extended + reflection * extended[::-1]
+        reflections.append(reflection)
         variance *= 1 - reflection**2
-        updated = reflection * b
-        updated += f
-        b = b + reflection * f
-        np.multiply(updated, inside[k:], out=forward[k:])
-        backward[k:] = b
+        np.multiply(f, reflection, out=spare[k:])
+        spare[k:] += b
+        f += reflection * b
+        if inside is not None:
+            f *= inside[k:]
+        backward, spare = spare, backward
         bic = n * math.log(max(variance, 1e-300)) + k * math.log(n)
         if k >= lowest and bic < best[0]:
-            best = (bic, polynomial, variance)
-    _, polynomial, variance = best
-    return _ar_model(polynomial, variance, max(p.size for p in parts))
+            best = (bic, k, variance)
+    _, chosen, variance = best
+    return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
+
+
+def _step_up(reflections: Sequence[float]) -> np.ndarray:
+    """The AR polynomial 1 + a_1 z⁻¹ + … with the given reflection coefficients (the
+    Levinson step-up recursion a ← [a, 0] + r [a, 0] reversed), in plain floats: for the
+    chosen order only, where building it at every order of the search cost numpy calls."""
+    polynomial = [1.0]
+    for reflection in reflections:
+        extended = [*polynomial, 0.0]
+        polynomial = [a + reflection * b for a, b in zip(extended, extended[::-1], strict=True)]
+    return np.array(polynomial)
 
 
 def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel:
@@ -442,51 +482,53 @@ def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel
 
 
 def _levinson(gamma: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """The AR(p) polynomial and innovation variance whose autocovariances are γ(0..p)
-    (Levinson–Durbin); None when they are no stationary process's."""
-    variance = float(gamma[0])
-    if not variance > 0:
+    """The AR(p) polynomial a and innovation variance σ² whose autocovariances are γ(0..p):
+    the Yule–Walker equations Γ a = σ² e₀ with Γ = toeplitz(γ), a₀ = 1; None when they are
+    no stationary process's. Γ is positive definite exactly when every Levinson–Durbin
+    reflection lies inside (−1, 1): one Cholesky factorisation and one solve of the small
+    system replace that recursion's Python loop (the same numbers to round-off)."""
+    if not gamma[0] > 0:
         return None
-    polynomial = np.zeros(gamma.size)  # grows into its zeros: a_k = 0 until order k
-    polynomial[0] = 1.0
-    for k in range(1, gamma.size):
-        reflection = -float(polynomial[:k] @ gamma[k:0:-1]) / variance
-        if abs(reflection) >= 1:
-            return None
-        polynomial[: k + 1] = polynomial[: k + 1] + reflection * polynomial[k::-1]
-        variance *= 1 - reflection**2
-    return polynomial, variance
+    lags = np.arange(gamma.size)
+    matrix = gamma[np.abs(lags[:, None] - lags[None, :])]
+    try:
+        np.linalg.cholesky(matrix)
+    except np.linalg.LinAlgError:
+        return None
+    first = np.linalg.solve(matrix, np.eye(gamma.size, 1)[:, 0])  # Γ⁻¹ e₀ = a / σ²
+    return first / first[0], 1.0 / float(first[0])
 
 
-def _irls(design, y, beta, weight_of, tolerance, active):
+def _irls(columns, y, beta, weight_of, tolerance, active):
     """Reweight each stacked fit marked ``active`` until none of its fitted values moves by
-    more than its ``tolerance``."""
+    more than its ``tolerance`` (``columns``: each fit's design transposed, p × n)."""
     active = active.copy()
     for _ in range(MAX_ITERATIONS):
         if not active.any():
             break
-        weights = weight_of(y - _fitted(design, beta))
-        active &= np.count_nonzero(weights, axis=1) >= design.shape[2] + 1
+        weights = weight_of(y - _fitted(columns, beta))
+        active &= np.count_nonzero(weights, axis=1) >= columns.shape[1] + 1
         if not active.any():
             break
         updated = beta.copy()
-        updated[active] = _weighted_lstsq(design[active], y[active], weights[active])
-        moved = np.max(np.abs(_fitted(design, updated - beta)), axis=1)
+        rows = slice(None) if active.all() else active  # all still iterating: no row copies
+        updated[rows] = _weighted_lstsq(columns[rows], y[rows], weights[rows])
+        moved = np.max(np.abs(_fitted(columns, updated - beta)), axis=1)
         beta = updated
         active &= moved > tolerance
     return beta
 
 
-def _weighted_lstsq(design, y, weights):
+def _weighted_lstsq(columns, y, weights):
     """Weighted least squares of each stacked fit by the normal equations (a handful of
-    well-scaled columns)."""
-    weighted = _transposed(design * weights[..., None])
-    return np.linalg.solve(weighted @ design, weighted @ y[..., None])[..., 0]
+    well-scaled columns; ``columns``: each fit's design transposed, p × n)."""
+    weighted = columns * weights[:, None, :]
+    return np.linalg.solve(weighted @ _transposed(columns), weighted @ y[..., None])[..., 0]
 
 
-def _fitted(design, beta):
-    """design @ β of each stacked fit."""
-    return (design @ beta[..., None])[..., 0]
+def _fitted(columns, beta):
+    """design @ β of each stacked fit (``columns``: the design transposed)."""
+    return (beta[:, None, :] @ columns)[:, 0]
 
 
 def _huber(residuals, c):

@@ -29,6 +29,7 @@ from scipy.signal.windows import tukey
 from estimator.binning import bin_means, bin_width_s
 from estimator.cycles import Hold
 from estimator.errors import AnalysisError
+from estimator.recording import BinnedRecording
 from estimator.regression import (
     TUKEY_C,
     NoiseModel,
@@ -40,7 +41,9 @@ from estimator.regression import (
     restore_absorbed,
     robust_fits,
     robust_scale,
-    robust_scales,
+    row_medians,
+    row_robust_scales,
+    stacked_rows,
     trend_lines,
 )
 
@@ -105,22 +108,36 @@ def split_hold(t_s: np.ndarray, circumference_m: np.ndarray, hold: Hold) -> Hold
 
 
 def split_holds(
-    t_s: np.ndarray, circumference_m: np.ndarray, holds: Sequence[Hold]
+    t_s: np.ndarray,
+    circumference_m: np.ndarray,
+    holds: Sequence[Hold],
+    *,
+    bins: BinnedRecording | None = None,
 ) -> list[HoldSplit | AnalysisError]:
     """Split every hold of one recording, with the noise model pooled over all of them (one
     gauge, one noise process: far steadier standard errors than hold by hold). Each entry
-    is the split, or the AnalysisError that says why that hold cannot be split."""
+    is the split, or the AnalysisError that says why that hold cannot be split. ``bins``,
+    the recording's bin means (``Recording.binned``) when they are known, spares binning
+    the circumference again."""
     # Each step runs over the holds still standing; a hold that fails a step keeps its error.
-    width = bin_width_s(t_s)
-    binned = _binned_span(t_s, circumference_m, holds, width)
+    if bins is None:
+        width = bin_width_s(t_s)
+        binned = _binned_span(t_s, circumference_m, holds, width)
+    else:
+        width, binned = bins.width_s, (bins.t_s, bins.circumference_m)
     windows = [_attempt(_fit_window, binned, hold) for hold in holds]
     fit_windows = [w for w in windows if isinstance(w, _FitWindow)]
     creeps = _creep_fits(fit_windows)
-    lines = iter(zip(creeps, _raw_noise(t_s, circumference_m, fit_windows, creeps), strict=True))
+    lines = iter(
+        zip(
+            creeps,
+            _raw_noise(t_s, circumference_m, fit_windows, creeps),
+            _baselines(t_s, circumference_m, fit_windows),
+            strict=True,
+        )
+    )
     prepared = [
-        w
-        if isinstance(w, AnalysisError)
-        else _attempt(_prepare, t_s, circumference_m, w, *next(lines), width)
+        w if isinstance(w, AnalysisError) else _attempt(_prepare, w, *next(lines), width)
         for w in windows
     ]
     fitted = [p for p in prepared if isinstance(p, _Prepared)]
@@ -206,11 +223,17 @@ def _fit_window(binned, hold: Hold) -> _FitWindow:
     lo, hi = np.searchsorted(binned[0], [_window_start_s(hold), hold.t_end_s], side="right")
     t, c = binned[0][lo:hi], binned[1][lo:hi]
 
-    in_fit = (t >= fit_start) & (t <= fit_end)
-    if np.count_nonzero(in_fit) < MIN_FIT_BINS:
+    in_fit = _between(t, fit_start, fit_end)
+    if in_fit.stop - in_fit.start < MIN_FIT_BINS:
         raise AnalysisError(f"{name}: too few samples between {fit_start:.0f} and {fit_end:.0f} s")
-    design = np.column_stack([np.ones(np.count_nonzero(in_fit)), t[in_fit] - hold.t_plateau_s])
+    design = np.column_stack([np.ones(in_fit.stop - in_fit.start), t[in_fit] - hold.t_plateau_s])
     return _FitWindow(hold, name, t, c, design, c[in_fit], fit_start, fit_end)
+
+
+def _between(t: np.ndarray, low: float, high: float) -> slice:
+    """The bins with low ≤ t ≤ high, as a slice: bin times increase, so two binary searches
+    replace a mask and the copies it would index."""
+    return slice(int(np.searchsorted(t, low)), int(np.searchsorted(t, high, side="right")))
 
 
 def _creep_fits(windows: Sequence[_FitWindow]) -> list[RobustFit]:
@@ -227,28 +250,35 @@ def _creep_fits(windows: Sequence[_FitWindow]) -> list[RobustFit]:
 
 def _raw_noise(t_s, circumference_m, windows: Sequence[_FitWindow], creeps) -> list[float]:
     """The robust scale of the raw samples about each creep line, from at most
-    NOISE_SAMPLES evenly spread samples of its fit window."""
-    residuals = []
-    for window, creep in zip(windows, creeps, strict=True):
-        first, last = np.searchsorted(t_s, [window.fit_start_s, window.fit_end_s])
-        raw = slice(first, last, max(1, (last - first) // NOISE_SAMPLES))
-        intercept, slope = creep.coefficients
-        line = intercept + slope * (t_s[raw] - window.hold.t_plateau_s)
-        residuals.append(circumference_m[raw] - line)
-    return robust_scales(residuals).tolist()
+    NOISE_SAMPLES evenly spread samples of its fit window (which holds raw samples: it
+    spans at least MIN_FIT_BINS bins). All windows at once, as one padded gather."""
+    if not windows:
+        return []
+    first, last = np.searchsorted(t_s, [[w.fit_start_s, w.fit_end_s] for w in windows]).T
+    stride = np.maximum(1, (last - first) // NOISE_SAMPLES)
+    counts = -((first - last) // stride)  # the length of range(first, last, stride)
+    steps = np.arange(counts.max())
+    real = steps < counts[:, None]
+    index = np.where(real, first[:, None] + stride[:, None] * steps, 0)
+    coefficients = np.array([creep.coefficients for creep in creeps])
+    plateau = np.array([[w.hold.t_plateau_s] for w in windows])
+    line = coefficients[:, :1] + coefficients[:, 1:] * (t_s[index] - plateau)
+    return row_robust_scales(circumference_m[index] - line, real, counts).tolist()
 
 
 def _prepare(
-    t_s, circumference_m, window: _FitWindow, creep: RobustFit, noise_m: float, width: float
+    window: _FitWindow, creep: RobustFit, noise_m: float, baseline, width: float
 ) -> _Prepared:
-    """The fits of one hold from the raw samples, its window, its creep line and the raw
-    noise scale about that line."""
+    """The fits of one hold from its window, its creep line, the raw noise scale about that
+    line and its baseline (``_baselines``: level, points, drift window; or the error)."""
+    if isinstance(baseline, AnalysisError):
+        raise baseline
     hold, t, c = window.hold, window.t, window.c
-    baseline, points, drift = _baseline(t, c, t_s, circumference_m, hold, window.name)
+    level, points, drift = baseline
     return _Prepared(
         hold=hold,
         creep=creep,
-        baseline_m=baseline,
+        baseline_m=level,
         baseline_points=points,
         drift=drift,
         pause_end=_pause_end(t, c, hold),
@@ -343,22 +373,43 @@ def _trends(windows, noise: NoiseModel) -> list[tuple[float, float] | None]:
     return [None if w is None else next(found) for w in windows]
 
 
-def _baseline(t, c, t_s, circumference_m, hold, name) -> tuple[float, int, tuple | None]:
-    """Pre-load level (robust to a spike), the number of averaged points it rests on, and
-    the window before inflation (for the drift). Without BASELINE_S of data before the
-    ramp (a simulated curve that starts loading at once), the samples up to the ramp start
-    serve."""
-    window = t <= hold.t_inflate_s - BASELINE_MARGIN_S
-    if np.count_nonzero(window) < 3:
-        early = slice(*np.searchsorted(t_s, [_window_start_s(hold), hold.t_inflate_s], "right"))
-        if early.start >= early.stop:
-            raise AnalysisError(f"{name}: the recording has no samples before the inflation")
-        return median(circumference_m[early]), 1, None
-    tb, cb = t[window], c[window]
+def _baselines(t_s, circumference_m, windows: Sequence[_FitWindow]) -> list:
+    """Pre-load level (robust to a spike) of each window, the number of averaged points it
+    rests on, and the window before inflation (for the drift); or the AnalysisError saying
+    why there is none. The levels of all windows are found together, as one stacked problem
+    (a few array operations for all, where each window alone costs as many). Without
+    BASELINE_S of data before the ramp (a simulated curve that starts loading at once), the
+    samples up to the ramp start serve."""
+    spans = [_between(w.t, -math.inf, w.hold.t_inflate_s - BASELINE_MARGIN_S) for w in windows]
+    found: list = [None] * len(windows)
+    pending = []
+    for i, (window, span) in enumerate(zip(windows, spans, strict=True)):
+        if span.stop - span.start < 3:
+            found[i] = _attempt(_early_baseline, t_s, circumference_m, window)
+        else:
+            pending.append(i)
+    if not pending:
+        return found
     # The mean of the points near the median: as efficient as the mean, as safe as the median.
-    centre = median(cb)
-    near = np.abs(cb - centre) <= max(BASELINE_OUTLIER * robust_scale(cb), RESOLUTION_M)
-    return float(np.mean(cb[near])), int(np.count_nonzero(near)), (tb, cb)
+    real, values = stacked_rows([windows[i].c[spans[i]] for i in pending])
+    counts = np.count_nonzero(real, axis=1)
+    centre = row_medians(values, real, counts)[:, None]
+    limit = np.maximum(BASELINE_OUTLIER * row_robust_scales(values, real, counts), RESOLUTION_M)
+    near = real & (np.abs(values - centre) <= limit[:, None])
+    points = np.count_nonzero(near, axis=1)
+    levels = np.sum(np.where(near, values, 0.0), axis=1) / points
+    for i, level, count in zip(pending, levels.tolist(), points.tolist(), strict=True):
+        found[i] = (level, count, (windows[i].t[spans[i]], windows[i].c[spans[i]]))
+    return found
+
+
+def _early_baseline(t_s, circumference_m, window: _FitWindow) -> tuple[float, int, None]:
+    """The median of the raw samples from the baseline window's start to the ramp start."""
+    hold = window.hold
+    early = slice(*np.searchsorted(t_s, [_window_start_s(hold), hold.t_inflate_s], "right"))
+    if early.start >= early.stop:
+        raise AnalysisError(f"{window.name}: the recording has no samples before the inflation")
+    return median(circumference_m[early]), 1, None
 
 
 def _pause_end(t, c, hold) -> tuple[np.ndarray, np.ndarray] | None:
@@ -366,8 +417,8 @@ def _pause_end(t, c, hold) -> tuple[np.ndarray, np.ndarray] | None:
     start = hold.t_end_s - BASELINE_MARGIN_S - BASELINE_S
     if hold.truncated or start < hold.t_release_s + BASELINE_S:
         return None
-    window = (t >= start) & (t <= hold.t_end_s - BASELINE_MARGIN_S)
-    if np.count_nonzero(window) < 3:
+    window = _between(t, start, hold.t_end_s - BASELINE_MARGIN_S)
+    if window.stop - window.start < 3:
         return None
     return t[window], c[window]
 

@@ -36,11 +36,13 @@ Z95 = 1.959964
 CORE_CAP = 0.9
 
 
-def core_radii(geometry: Geometry, r0_uncertainty_m: float, loaded_radius_m: float) -> np.ndarray:
-    """R_0 − δ, R_0, R_0 + δ, kept inside (0, r_e)."""
+def core_radii(geometry: Geometry, r0_uncertainty_m: float, loaded_radius_m) -> np.ndarray:
+    """R_0 − δ, R_0, R_0 + δ, kept inside (0, r_e), along a last axis of three (one row per
+    loaded radius when ``loaded_radius_m`` is an array)."""
     r0 = geometry.core_radius_m
-    high = r0 + min(r0_uncertainty_m, CORE_CAP * (loaded_radius_m - r0))
-    return np.array([max(r0 - r0_uncertainty_m, 1e-3 * r0), r0, high])
+    high = r0 + np.minimum(r0_uncertainty_m, CORE_CAP * (np.asarray(loaded_radius_m) - r0))
+    low = max(r0 - r0_uncertainty_m, 1e-3 * r0)
+    return np.stack(np.broadcast_arrays(low, r0, high), axis=-1)
 
 
 def shear_modulus_interval(
@@ -51,17 +53,40 @@ def shear_modulus_interval(
     r0_uncertainty_m: float,
 ) -> tuple[float, float]:
     """95 % interval of μ₂₁ (METHOD.md eq. 21) from the noise in ΔC_u and R_0 ± δ."""
+    low, high = shear_modulus_intervals(
+        np.array([pressure_pa]),
+        geometry,
+        np.array([delta_c_undrained_m]),
+        np.array([delta_c_undrained_se_m]),
+        r0_uncertainty_m,
+    )
+    return float(low[0]), float(high[0])
+
+
+def shear_modulus_intervals(
+    pressure_pa: np.ndarray,
+    geometry: Geometry,
+    delta_c_undrained_m: np.ndarray,
+    delta_c_undrained_se_m: np.ndarray,
+    r0_uncertainty_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``shear_modulus_interval`` of each of several cycles (1-d arrays), all at once: a
+    handful of array operations for all cycles, where each cycle alone costs as many."""
     R_e = geometry.outer_radius_m
-    r0 = core_radii(geometry, r0_uncertainty_m, float(loaded_radius(R_e, delta_c_undrained_m)))
-    step = max(delta_c_undrained_se_m, 1e-9 * delta_c_undrained_m)
-
-    def mu(dcu):
-        return shear_modulus_eq21(pressure_pa, R_e, r0, loaded_radius(R_e, dcu))
-
-    centre = mu(delta_c_undrained_m)
-    slope = (mu(delta_c_undrained_m + step) - mu(delta_c_undrained_m - step)) / (2 * step)
-    sigma = np.abs(slope) * delta_c_undrained_se_m
-    return float(np.min(centre - Z95 * sigma)), float(np.max(centre + Z95 * sigma))
+    r0 = core_radii(geometry, r0_uncertainty_m, loaded_radius(R_e, delta_c_undrained_m))
+    step = np.maximum(delta_c_undrained_se_m, 1e-9 * delta_c_undrained_m)
+    # Per cycle (first axis): ΔC_u and its central-difference neighbours (second axis) by
+    # each R_0 (last axis), in one call.
+    dcu = (
+        delta_c_undrained_m[:, None, None] + np.array([[0.0], [1.0], [-1.0]]) * step[:, None, None]
+    )
+    mu = shear_modulus_eq21(
+        pressure_pa[:, None, None], R_e, r0[:, None, :], loaded_radius(R_e, dcu)
+    )
+    centre, up, down = mu[:, 0], mu[:, 1], mu[:, 2]
+    slope = (up - down) / (2 * step[:, None])
+    sigma = np.abs(slope) * delta_c_undrained_se_m[:, None]
+    return np.min(centre - Z95 * sigma, axis=1), np.max(centre + Z95 * sigma, axis=1)
 
 
 def permeability_interval(
@@ -94,10 +119,10 @@ def permeability_interval(
             viscosity_pa_s,
         )
 
-    centre = k(delta_c_undrained_m, slope_m_per_s)
-    by_dcu = (
-        k(delta_c_undrained_m + step, slope_m_per_s) - k(delta_c_undrained_m - step, slope_m_per_s)
-    ) / (2 * step)
+    # ΔC_u and its central-difference neighbours stacked on a leading axis, in one call.
+    dcu = delta_c_undrained_m + np.array([0.0, step, -step])[:, None, None]
+    centre, up, down = k(dcu, slope_m_per_s)
+    by_dcu = (up - down) / (2 * step)
     by_slope = centre / slope_m_per_s  # k is linear in the slope
     sigma = np.hypot(by_dcu * delta_c_undrained_se_m, by_slope * slope_se_m_per_s)
     return max(0.0, float(np.min(centre - Z95 * sigma))), float(np.max(centre + Z95 * sigma))

@@ -2,27 +2,14 @@
 
 from __future__ import annotations
 
-import importlib
-
 from alembic import context
 from sqlalchemy import create_engine, pool
 
 from app.core.config import get_settings
 from app.core.db import Base
+from app.core.migrate import load_all_models
 
-# Every module that defines tables, so that autogenerate sees the whole schema.
-MODEL_MODULES = (
-    "app.users.models",
-    "app.auth.models",
-    "app.patients.models",
-    "app.visits.models",
-    "app.audit.models",
-    "app.recordings.models",
-    "app.analysis.models",
-)
-
-for module in MODEL_MODULES:
-    importlib.import_module(module)
+load_all_models()  # so that autogenerate sees the whole schema
 
 target_metadata = Base.metadata
 

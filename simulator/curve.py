@@ -10,6 +10,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from estimator.cycles import Hold
+from estimator.errors import AnalysisError
 from estimator.recording import Recording
 from estimator.split import HoldSplit, split_hold
 
@@ -43,6 +44,13 @@ def simulated_recording(
     )
 
 
-def split_holds(recording: Recording, holds: Sequence[Hold]) -> list[HoldSplit]:
-    """Each hold split by the estimator's own split (u_eu = ΔC_u / 2π, u_ed = ΔC_d / 2π)."""
-    return [split_hold(recording.t_s, recording.circumference_m, hold) for hold in holds]
+def split_holds(recording: Recording, holds: Sequence[Hold]) -> list[HoldSplit | AnalysisError]:
+    """Each hold split by the estimator's own split (u_eu = ΔC_u / 2π, u_ed = ΔC_d / 2π), or
+    the AnalysisError that says why it cannot be (a hold too short after its transient)."""
+    out: list[HoldSplit | AnalysisError] = []
+    for hold in holds:
+        try:
+            out.append(split_hold(recording.t_s, recording.circumference_m, hold))
+        except AnalysisError as error:
+            out.append(error)
+    return out

@@ -29,7 +29,12 @@ MAX_BACKTRACKS = 6
 
 
 class NotConvergedError(SimulatorError):
-    """Newton did not converge in this step; the caller may cut the step."""
+    """Newton did not converge in this step; the caller may cut the step. ``norms`` are the
+    momentum (N per radian) and mass (m³ per radian) residuals it was left with."""
+
+    def __init__(self, message: str, norms: np.ndarray):
+        super().__init__(message)
+        self.norms = (float(norms[0]), float(norms[1]))
 
 
 @dataclass
@@ -154,9 +159,9 @@ class NewtonSolver:
             contraction = _merit(trial_norms, self.tol) / max(_merit(norms, self.tol), 1e-300)
             need_fresh = contraction > STALE_CONTRACTION
             if not improved and fresh:
-                raise NotConvergedError("the line search found no decrease of the residual")
+                raise NotConvergedError("the line search found no decrease of the residual", norms)
             if improved:
                 x, current, norms = x + step * dx, trial, trial_norms
         if _converged(norms, initial, self.tol):
             return x, current
-        raise NotConvergedError(f"Newton did not converge in {MAX_ITERATIONS} iterations")
+        raise NotConvergedError(f"Newton did not converge in {MAX_ITERATIONS} iterations", norms)

@@ -22,7 +22,7 @@ from simulator.newton import SolverStats
 from simulator.protocol import Protocol, TimeSteps
 from simulator.section import chamber_section
 from simulator.spaces import Spaces, build_spaces
-from simulator.stepping import TimeStepper
+from simulator.stepping import SolverLimits, TimeStepper
 from simulator.version import __version__
 
 
@@ -147,11 +147,16 @@ def _warnings(min_j: float, tissue: Tissue) -> tuple[str, ...]:
 
 
 def simulate(
-    scenario: Scenario, *, progress: Callable[[float], None] | None = None
+    scenario: Scenario,
+    *,
+    progress: Callable[[float], None] | None = None,
+    limits: SolverLimits | None = None,
 ) -> SimulationResult:
     """Simulate the chamber test of ``scenario`` and split each hold of the control-point curve
-    as the estimator would; SimulatorError when the solve fails, AnalysisError when a hold is
-    too short to split."""
+    as the estimator would. ``progress`` receives the fraction of simulated time done, ending
+    at 1. SimulationFailedError (a SimulatorError) when a step does not converge within
+    ``limits`` or the wall-time limit is reached, SimulatorError for unusable input. A hold
+    too short to split is left out of ``cycles``, with a warning that says why."""
     start = time.perf_counter()
     g = scenario.geometry
     section = chamber_section(
@@ -166,7 +171,9 @@ def simulate(
     spaces = build_spaces(section)
     protocol = scenario.protocol
     times = np.union1d(protocol.step_times(scenario.time_steps), scenario.field_times_s)
-    stepper = TimeStepper(spaces, FORMULATIONS[scenario.model])
+    spent = time.perf_counter() - start  # the wall-time limit covers the set-up too
+    limits = (limits or SolverLimits()).after(spent)
+    stepper = TimeStepper(spaces, FORMULATIONS[scenario.model], limits=limits)
     history = stepper.run(
         times,
         lambda t: float(protocol.pressure_pa(t)),
@@ -182,7 +189,13 @@ def simulate(
         source=f"chamberlab simulator {__version__} ({scenario.model} model)",
     )
     holds = protocol.holds()
-    cycles = [CycleResult(h, s) for h, s in zip(holds, split_holds(recording, holds), strict=True)]
+    splits = split_holds(recording, holds)
+    cycles = [
+        CycleResult(h, s) for h, s in zip(holds, splits, strict=True) if isinstance(s, HoldSplit)
+    ]
+    unsplit = tuple(
+        f"{s}; the simulated hold is not split" for s in splits if not isinstance(s, HoldSplit)
+    )
     return SimulationResult(
         scenario=scenario,
         triangles=int(section.mesh.t.shape[1]),
@@ -198,5 +211,5 @@ def simulate(
         cycles=cycles,
         fields=[_snapshot(spaces, t, x) for t, x in sorted(history.fields.items())],
         min_tissue_j=history.min_tissue_j,
-        warnings=_warnings(history.min_tissue_j, scenario.tissue),
+        warnings=_warnings(history.min_tissue_j, scenario.tissue) + unsplit,
     )

@@ -2,23 +2,59 @@
 
 Each step solves the nonlinear system with Newton from a predictor (the
 previous solution, extrapolated while the load rate is unchanged). A step
-whose Newton iteration fails is cut in half, up to a few times.
+whose Newton iteration fails is cut in half, up to a limit; a wall-time limit
+is checked before every Newton solve (each is bounded by its iteration and
+backtracking limits), so that a simulation never runs on unbounded. Either
+limit stops the run with a SimulationFailedError that says when and why.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from estimator.units import PA_PER_MMHG
-from simulator.errors import SimulatorError
+from simulator.errors import SimulationFailedError, SimulationTimeoutError, SimulatorError
 from simulator.kernel import PoroelasticKernel
 from simulator.newton import NewtonSolver, NotConvergedError, SolverStats, Tolerances
 from simulator.spaces import Spaces
 
 MAX_STEP_CUTS = 4
+
+
+@dataclass(frozen=True)
+class SolverLimits:
+    """How far a simulation may go before it gives up: ``max_step_cuts`` halvings of a step
+    whose Newton iteration fails, and ``wall_time_s`` seconds of wall time (None: no
+    limit), of which ``spent_s`` were used up before (by set-up, or earlier simulations of
+    one calibration)."""
+
+    max_step_cuts: int = MAX_STEP_CUTS
+    wall_time_s: float | None = None
+    spent_s: float = 0.0
+
+    def after(self, spent_s: float) -> SolverLimits:
+        """The limits for what follows once ``spent_s`` more of the wall time is used up."""
+        return dataclasses.replace(self, spent_s=self.spent_s + spent_s)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.max_step_cuts, int) and 0 <= self.max_step_cuts <= 20):
+            raise SimulatorError(
+                f"the number of step cuts must be an integer from 0 to 20, got "
+                f"{self.max_step_cuts!r}"
+            )
+        if self.wall_time_s is not None and not (
+            math.isfinite(self.wall_time_s) and self.wall_time_s > 0
+        ):
+            raise SimulatorError(
+                f"the wall-time limit must be a positive number of seconds, got "
+                f"{self.wall_time_s!r}"
+            )
 
 
 @dataclass
@@ -48,15 +84,30 @@ def tolerances(spaces: Spaces) -> Tolerances:
 class TimeStepper:
     """Integrates one formulation on one section through a time grid."""
 
-    def __init__(self, spaces: Spaces, formulation: type, stats: SolverStats | None = None):
+    def __init__(
+        self,
+        spaces: Spaces,
+        formulation: type,
+        stats: SolverStats | None = None,
+        limits: SolverLimits | None = None,
+    ):
         self.spaces = spaces
+        self.limits = limits or SolverLimits()
+        self._deadline = math.inf
         self.kernel = PoroelasticKernel(spaces, formulation)
         self.stats = stats or SolverStats()
         self.newton = NewtonSolver(
             tolerances(spaces), constant_tangent=formulation.name == "linear", stats=self.stats
         )
 
-    def _step(self, x, x_guess, volume_prev, pressure_pa, dt):
+    def _step(self, x, x_guess, volume_prev, pressure_pa, t1, dt):
+        if time.perf_counter() > self._deadline:
+            raise SimulationTimeoutError(
+                f"the wall-time limit of {self.limits.wall_time_s:g} s was reached before "
+                "the simulated test was over",
+                t_s=t1 - dt,
+            )
+
         def evaluate(y, tangent):
             return self.kernel.evaluate(y, volume_prev, pressure_pa, dt, tangent)
 
@@ -65,14 +116,21 @@ class TimeStepper:
     def _advance(self, x, volume_prev, t0, t1, pressure, guess, cuts=0):
         """Solution at t1 from t0, cutting the step on failure; returns (x, outflow)."""
         try:
-            x_new, evaluation = self._step(x, guess, volume_prev, float(pressure(t1)), t1 - t0)
+            x_new, evaluation = self._step(x, guess, volume_prev, float(pressure(t1)), t1, t1 - t0)
             return x_new, float(evaluation.residual_full[self.spaces.drained_p].sum())
         except NotConvergedError as error:
-            if cuts >= MAX_STEP_CUTS:
-                raise SimulatorError(
-                    f"the solution did not converge at t = {t1:.2f} s even with the step cut "
-                    f"{MAX_STEP_CUTS} times ({error}); is the pressure too high for so soft a "
-                    "tissue?"
+            if cuts >= self.limits.max_step_cuts:
+                force, volume = error.norms
+                raise SimulationFailedError(
+                    f"Newton did not converge even with the step cut {cuts} times, to "
+                    f"{t1 - t0:.3g} s ({error}; residuals "
+                    f"{force:.3g} N and {volume:.3g} m³ per radian, tolerances "
+                    f"{self.newton.tol.force:.3g} and {self.newton.tol.volume:.3g}); is the "
+                    "pressure too high for so soft a tissue?",
+                    t_s=t1,
+                    force_residual=force,
+                    volume_residual=volume,
+                    step_cuts=cuts,
                 ) from error
         mid = 0.5 * (t0 + t1)
         x_mid, out_a = self._advance(x, volume_prev, t0, mid, pressure, x, cuts + 1)
@@ -97,7 +155,11 @@ class TimeStepper:
         field_times_s: tuple[float, ...] = (),
         progress: Callable[[float], None] | None = None,
     ) -> History:
-        """Integrate from rest at ``times_s[0]``; fields are kept at the listed times."""
+        """Integrate from rest at ``times_s[0]``; fields are kept at the listed times.
+        SimulationFailedError when a step cannot be solved within the limits."""
+        if self.limits.wall_time_s is not None:
+            left = self.limits.wall_time_s - self.limits.spent_s
+            self._deadline = time.perf_counter() + left
         try:
             return self._run(times_s, pressure, field_times_s, progress)
         finally:

@@ -3,14 +3,18 @@
 It claims its run first, so a second delivery of the same message does
 nothing; it always ends the run as succeeded or failed (or, on an
 infrastructure error, hands it back to the queue), never leaving it running.
+A database that goes away mid-job (a restart) is waited for: each write after
+the claim is retried with growing pauses for about a minute, so that a
+finished analysis is not thrown away for a few seconds without a connection.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TypeVar
 
 import redis.exceptions
 import sqlalchemy.exc
@@ -21,9 +25,8 @@ from app.analysis import service as runs
 from app.analysis.models import AnalysisRun
 from app.recordings.models import Recording
 from app.recordings.storage import RawFileStore, StoredFileError
-from estimator.analysis import analyze
+from app.simulations.reproduction import reanalyse_stored
 from estimator.errors import EstimatorError
-from estimator.io import ColumnMapping, read_recording
 from estimator.version import __version__
 
 log = logging.getLogger(__name__)
@@ -40,6 +43,11 @@ INFRASTRUCTURE_ERRORS: tuple[type[BaseException], ...] = (
 # without the job spending its time on database writes.
 PROGRESS_INTERVAL_S = 0.5
 
+# Pauses before each retry of a database step after the claim (about a minute in all).
+DATABASE_RETRY_DELAYS_S = (0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 30.0)
+
+T = TypeVar("T")
+
 
 @dataclass(frozen=True)
 class JobContext:
@@ -47,6 +55,22 @@ class JobContext:
 
     sessions: sessionmaker[Session]
     store: RawFileStore
+    retry_delays_s: Sequence[float] = field(default=DATABASE_RETRY_DELAYS_S)
+
+
+def with_database_retries(step: Callable[[], T], delays_s: Sequence[float], what: str) -> T:
+    """``step()``, run again after each pause in ``delays_s`` while the database is unreachable.
+
+    Every step is one short transaction of its own, so running it again is safe;
+    the last error propagates once the pauses are used up.
+    """
+    for delay_s in delays_s:
+        try:
+            return step()
+        except INFRASTRUCTURE_ERRORS as error:
+            log.warning("%s failed (%s); retrying in %.1f s", what, type(error).__name__, delay_s)
+            time.sleep(delay_s)
+    return step()
 
 
 def analyse_run(run_id: int, context: JobContext) -> str | None:
@@ -57,9 +81,9 @@ def analyse_run(run_id: int, context: JobContext) -> str | None:
         log.info("analysis run %s is not queued; nothing to do", run_id)
         return None
     try:
-        result = _estimate(run_id, attempt, context)
-        with context.sessions() as session:
-            stored = runs.record_success(session, run_id, attempt, result)
+        result = estimate_run(run_id, context, progress=_progress_writer(run_id, attempt, context))
+        what = f"storing the result of run {run_id}"
+        stored = _write(context, what, runs.record_success, run_id, attempt, result)
     except (EstimatorError, StoredFileError) as error:
         return _fail(run_id, attempt, context, str(error))
     except SoftTimeLimitExceeded:
@@ -72,33 +96,49 @@ def analyse_run(run_id: int, context: JobContext) -> str | None:
         log.exception("analysis run %s failed unexpectedly", run_id)
         message = f"internal error while analysing or storing the result ({type(error).__name__})"
         return _fail(run_id, attempt, context, message)
-    return "succeeded" if stored else None
+    if stored:
+        log.info("analysis run %s succeeded (attempt %s)", run_id, attempt)
+        return "succeeded"
+    return None
 
 
-def _estimate(run_id: int, attempt: int, context: JobContext) -> dict:
-    with context.sessions() as session:
-        run = session.get(AnalysisRun, run_id)
-        recording = session.get(Recording, run.recording_id)
-        session.expunge_all()
-    parameters = runs.run_parameters(run)
-    data = context.store.read(recording.storage_key, sha256=recording.sha256)
-    mapping = ColumnMapping.parse(recording.column_map) if recording.column_map else None
-    parsed = read_recording(
-        data,
-        filename=recording.original_filename,
-        mapping=mapping,
-        initial_circumference_mm=parameters.initial_circumference_mm(),
-    )
-    result = analyze(
-        parsed,
-        parameters.geometry(),
-        parameters.estimator_params(),
-        progress=_progress_writer(run_id, attempt, context),
-    )
-    return result.to_json()
+def _write(context: JobContext, what: str, write: Callable[..., bool], *args: object) -> bool:
+    """One of the run's writes (``write(session, *args)``) in its own retried transaction."""
+
+    def step() -> bool:
+        with context.sessions() as session:
+            return write(session, *args)
+
+    return with_database_retries(step, context.retry_delays_s, what)
 
 
-def _progress_writer(run_id: int, attempt: int, context: JobContext) -> Callable[[float], None]:
+def _load(run_id: int, context: JobContext) -> tuple[AnalysisRun, Recording]:
+    def step() -> tuple[AnalysisRun, Recording]:
+        with context.sessions() as session:
+            run = session.get(AnalysisRun, run_id)
+            recording = session.get(Recording, run.recording_id)
+            session.expunge_all()
+        return run, recording
+
+    return with_database_retries(step, context.retry_delays_s, f"loading run {run_id}")
+
+
+def estimate_run(
+    run_id: int, context: JobContext, progress: Callable[[float], None] | None = None
+) -> dict:
+    """The estimator's JSON for the run's stored raw file and stored parameters.
+
+    The job stores exactly this; calling it again later reproduces a stored result.
+    """
+    run, recording = _load(run_id, context)
+    return reanalyse_stored(run, recording, context.store, progress).analysis.to_json()
+
+
+def progress_writer(
+    context: JobContext, record: Callable[[Session, float], object], what: str
+) -> Callable[[float], None]:
+    """A progress callback that writes at most every PROGRESS_INTERVAL_S, and shrugs off a
+    database that cannot take the write: progress only informs the waiting client."""
     last_written = [0.0]
 
     def write(fraction: float) -> None:
@@ -106,22 +146,34 @@ def _progress_writer(run_id: int, attempt: int, context: JobContext) -> Callable
         if now - last_written[0] < PROGRESS_INTERVAL_S:
             return
         last_written[0] = now
-        with context.sessions() as session:
-            runs.record_progress(session, run_id, attempt, fraction)
+        try:
+            with context.sessions() as session:
+                record(session, fraction)
+        except INFRASTRUCTURE_ERRORS:
+            log.warning("could not record the progress of %s", what)
 
     return write
 
 
+def _progress_writer(run_id: int, attempt: int, context: JobContext) -> Callable[[float], None]:
+    return progress_writer(
+        context,
+        lambda session, fraction: runs.record_progress(session, run_id, attempt, fraction),
+        f"run {run_id}",
+    )
+
+
 def _fail(run_id: int, attempt: int, context: JobContext, error: str) -> str | None:
-    with context.sessions() as session:
-        stored = runs.record_failure(session, run_id, attempt, error, estimator_version=__version__)
+    def record(session: Session) -> bool:
+        return runs.record_failure(session, run_id, attempt, error, estimator_version=__version__)
+
+    stored = _write(context, f"recording the failure of run {run_id}", record)
     return "failed" if stored else None
 
 
 def _release(run_id: int, attempt: int, context: JobContext) -> None:
     """Hand the run back for a retry; if even that fails, the sweeper will do it."""
     try:
-        with context.sessions() as session:
-            runs.release_run(session, run_id, attempt)
+        _write(context, f"releasing run {run_id}", runs.release_run, run_id, attempt)
     except INFRASTRUCTURE_ERRORS:
         log.warning("could not release analysis run %s; the sweeper will requeue it", run_id)

@@ -6,6 +6,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ANALYSIS_TASK = "chamberlab.analyse_run"
 SWEEP_TASK = "chamberlab.sweep"
+SIMULATION_TASK = "chamberlab.simulate_run"
 
 
 class QueueSettings(BaseSettings):
@@ -21,6 +22,6 @@ class QueueSettings(BaseSettings):
 
     @property
     def simulation_queue(self) -> str:
-        # Reserved for the simulator's long patient-specific runs, so that they
-        # never hold up the analyses queued behind them.
+        # The simulator's long patient-specific runs, so that they never hold up the
+        # analyses queued behind them.
         return f"{self.queue_prefix}simulation"

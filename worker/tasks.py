@@ -6,9 +6,10 @@ from functools import lru_cache
 
 from app.core.config import get_settings
 from app.jobs.dispatcher import CeleryDispatcher
-from worker.celery_app import create_celery_app
+from worker.celery_app import create_celery_app, simulation_time_limits_s
 from worker.jobs import INFRASTRUCTURE_ERRORS, analyse_run
-from worker.queues import ANALYSIS_TASK, SWEEP_TASK
+from worker.queues import ANALYSIS_TASK, SIMULATION_TASK, SWEEP_TASK
+from worker.simulation_jobs import simulate_run
 
 app = create_celery_app(get_settings())
 
@@ -30,7 +31,27 @@ def _dispatcher() -> CeleryDispatcher:
     max_retries=MAX_RETRIES,
 )
 def analyse_run_task(run_id: int) -> str | None:
-    return analyse_run(run_id, _dispatcher().context)
+    status = analyse_run(run_id, _dispatcher().context)
+    if status == "succeeded":
+        _dispatcher().after_analysis(run_id)
+    return status
+
+
+SIMULATION_SOFT_LIMIT_S, SIMULATION_HARD_LIMIT_S = simulation_time_limits_s()
+
+
+@app.task(
+    name=SIMULATION_TASK,
+    autoretry_for=INFRASTRUCTURE_ERRORS,
+    retry_backoff=True,
+    retry_backoff_max=RETRY_BACKOFF_MAX_S,
+    retry_jitter=True,
+    max_retries=MAX_RETRIES,
+    soft_time_limit=SIMULATION_SOFT_LIMIT_S,
+    time_limit=SIMULATION_HARD_LIMIT_S,
+)
+def simulate_run_task(simulation_id: int) -> str | None:
+    return simulate_run(simulation_id, _dispatcher().context)
 
 
 @app.task(name=SWEEP_TASK)

@@ -1,9 +1,10 @@
 """Creating, claiming and completing analysis runs.
 
-A run moves queued → running → succeeded | failed. Every transition is one
-conditional UPDATE, so two deliveries of the same job cannot both run it, and
-a worker that lost its run (swept after a crash) cannot overwrite the result
-of the attempt that replaced it: each write names the attempt it belongs to.
+A run moves queued → running → succeeded | failed through the lifecycle every run
+table shares (``app/simulations/lifecycle.py``): every transition is one conditional
+UPDATE, so two deliveries of the same job cannot both run it, and a worker that lost
+its run (swept after a crash) cannot overwrite the result of the attempt that
+replaced it: each write names the attempt it belongs to.
 """
 
 from __future__ import annotations
@@ -11,21 +12,20 @@ from __future__ import annotations
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Select, func, or_, select, update
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from app.analysis.models import AnalysisRun, RunStatus
 from app.analysis.parameters import AnalysisParameters
 from app.audit.service import record_event
-from app.core.db import utcnow
 from app.core.errors import NotFoundError
+from app.jobs.lifecycle import MAX_ATTEMPTS as MAX_ATTEMPTS
+from app.jobs.lifecycle import RunLifecycle
 from app.recordings.models import Recording
 from app.users.models import User
 from app.visits.service import get_visit
 
-ERROR_TEXT_MAX = 2000
-# Interrupted attempts (a worker killed mid-job) before a run is given up.
-MAX_ATTEMPTS = 3
+LIFECYCLE = RunLifecycle(AnalysisRun, "analysis")
 
 
 def create_run(
@@ -92,52 +92,21 @@ def latest_succeeded_runs() -> Select:
 
 def claim_run(session: Session, run_id: int) -> int | None:
     """Move a queued run to running; return its attempt number, or None if it was not queued."""
-    attempt = session.execute(
-        update(AnalysisRun)
-        .where(AnalysisRun.id == run_id, AnalysisRun.status == RunStatus.QUEUED.value)
-        .values(
-            status=RunStatus.RUNNING.value,
-            attempts=AnalysisRun.attempts + 1,
-            progress=0.0,
-            error=None,
-            started_at=utcnow(),
-        )
-        .returning(AnalysisRun.attempts)
-    ).scalar_one_or_none()
-    session.commit()
-    return attempt
-
-
-def _update_own_attempt(session: Session, run_id: int, attempt: int, **values: Any) -> bool:
-    """Apply ``values`` only while the run is still running as ``attempt``; commit."""
-    result = session.execute(
-        update(AnalysisRun)
-        .where(
-            AnalysisRun.id == run_id,
-            AnalysisRun.status == RunStatus.RUNNING.value,
-            AnalysisRun.attempts == attempt,
-        )
-        .values(**values)
-    )
-    session.commit()
-    return result.rowcount == 1
+    return LIFECYCLE.claim(session, run_id)
 
 
 def record_progress(session: Session, run_id: int, attempt: int, fraction: float) -> bool:
-    return _update_own_attempt(session, run_id, attempt, progress=min(max(fraction, 0.0), 1.0))
+    return LIFECYCLE.progress(session, run_id, attempt, fraction)
 
 
 def record_success(session: Session, run_id: int, attempt: int, result: dict[str, Any]) -> bool:
     """Store the estimator's full JSON and its headline numbers."""
-    return _update_own_attempt(
+    return LIFECYCLE.succeed(
         session,
         run_id,
         attempt,
-        status=RunStatus.SUCCEEDED.value,
-        progress=1.0,
         result=result,
         estimator_version=result.get("estimator_version"),
-        finished_at=utcnow(),
         **headline_columns(result),
     )
 
@@ -145,22 +114,12 @@ def record_success(session: Session, run_id: int, attempt: int, result: dict[str
 def record_failure(
     session: Session, run_id: int, attempt: int, error: str, *, estimator_version: str
 ) -> bool:
-    return _update_own_attempt(
-        session,
-        run_id,
-        attempt,
-        status=RunStatus.FAILED.value,
-        error=error[:ERROR_TEXT_MAX],
-        estimator_version=estimator_version,
-        finished_at=utcnow(),
-    )
+    return LIFECYCLE.fail(session, run_id, attempt, error, estimator_version=estimator_version)
 
 
 def release_run(session: Session, run_id: int, attempt: int) -> bool:
     """Give a claimed run back to the queue (its job hit an infrastructure error)."""
-    return _update_own_attempt(
-        session, run_id, attempt, status=RunStatus.QUEUED.value, dispatched_at=None
-    )
+    return LIFECYCLE.release(session, run_id, attempt)
 
 
 def headline_columns(result: dict[str, Any]) -> dict[str, Any]:
@@ -180,56 +139,18 @@ def headline_columns(result: dict[str, Any]) -> dict[str, Any]:
 
 
 def mark_dispatched(session: Session, run_ids: list[int]) -> None:
-    if run_ids:
-        session.execute(
-            update(AnalysisRun)
-            .where(AnalysisRun.id.in_(run_ids), AnalysisRun.status == RunStatus.QUEUED.value)
-            .values(dispatched_at=utcnow())
-        )
-        session.commit()
+    LIFECYCLE.mark_dispatched(session, run_ids)
 
 
 def requeue_stuck_runs(session: Session, *, running_since_before: datetime) -> list[int]:
-    """Put back runs whose worker died: running since before the cutoff. Commits.
-
-    A run that has already used ``MAX_ATTEMPTS`` is failed instead, so that a
-    recording that kills its worker every time cannot occupy the queue forever.
-    """
-    stuck = (
-        AnalysisRun.status == RunStatus.RUNNING.value,
-        AnalysisRun.started_at < running_since_before,
-    )
-    session.execute(
-        update(AnalysisRun)
-        .where(*stuck, AnalysisRun.attempts >= MAX_ATTEMPTS)
-        .values(
-            status=RunStatus.FAILED.value,
-            error=f"the analysis was interrupted {MAX_ATTEMPTS} times; giving up",
-            finished_at=utcnow(),
-        )
-    )
-    run_ids = list(
-        session.scalars(
-            update(AnalysisRun)
-            .where(*stuck)
-            .values(status=RunStatus.QUEUED.value, dispatched_at=None)
-            .returning(AnalysisRun.id)
-        )
-    )
-    session.commit()
-    return run_ids
+    """Put back runs whose worker died: running since before the cutoff (failed instead after
+    ``MAX_ATTEMPTS``). Commits."""
+    return LIFECYCLE.requeue_stuck(session, running_since_before=running_since_before)
 
 
 def runs_to_dispatch(
     session: Session, *, now: datetime, grace: timedelta, resend_after: timedelta
 ) -> list[int]:
-    """Queued runs that no queue holds: never sent (enqueue failed after commit), or sent so
-    long ago that the message must have been lost."""
-    query = select(AnalysisRun.id).where(
-        AnalysisRun.status == RunStatus.QUEUED.value,
-        or_(
-            (AnalysisRun.dispatched_at.is_(None)) & (AnalysisRun.created_at < now - grace),
-            AnalysisRun.dispatched_at < now - resend_after,
-        ),
-    )
-    return list(session.scalars(query.order_by(AnalysisRun.id)))
+    """Queued runs that no queue holds: never sent, or sent so long ago that the message
+    must have been lost."""
+    return LIFECYCLE.to_dispatch(session, now=now, grace=grace, resend_after=resend_after)

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from datetime import date, datetime
 from decimal import Decimal
 from enum import Enum
 from typing import Any
 
-from sqlalchemy import Select, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
 from app.core.db import count_rows
+from app.core.schemas import MAX_ID
+from app.patients.models import Patient
 from app.users.models import User
 
 
@@ -96,3 +98,26 @@ def list_events(
     newest_first = query.order_by(AuditEvent.occurred_at.desc(), AuditEvent.id.desc())
     events = list(session.scalars(newest_first.limit(limit).offset(offset)))
     return events, count_rows(session, query)
+
+
+def patient_id_for(*, session: Session, term: str) -> int | None:
+    """The patient a filter names, by study code (any case) or else by database id.
+
+    An id is taken as it is, without a lookup: the history of a deleted patient
+    keeps its id, and must stay searchable.
+    """
+    term = term.strip()
+    by_code = select(Patient.id).where(func.upper(Patient.study_code) == term.upper())
+    found = session.scalar(by_code)
+    if found is None and term.isdigit() and int(term) <= MAX_ID:
+        return int(term)
+    return found
+
+
+def study_codes(*, session: Session, patient_ids: Iterable[int]) -> dict[int, str]:
+    """The study codes of the patients among ``patient_ids`` that still exist."""
+    wanted = set(patient_ids)
+    if not wanted:
+        return {}
+    rows = session.execute(select(Patient.id, Patient.study_code).where(Patient.id.in_(wanted)))
+    return {patient_id: code for patient_id, code in rows}

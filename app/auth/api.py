@@ -4,38 +4,38 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Response
+from fastapi import APIRouter, Depends, Request, Response
 
 from app.auth import service
-from app.auth.deps import SESSION_COOKIE, CurrentUser, current_session
+from app.auth.cookies import clear_session_cookie, set_session_cookie
+from app.auth.deps import CurrentUser, current_session
 from app.auth.models import UserSession
 from app.auth.schemas import LoginRequest, LoginResponse
 from app.core.db import SessionDep
 from app.core.deps import SettingsDep
 from app.users.schemas import UserRead
+from app.web.csrf import csrf_token, rotate_nonce
 
 router = APIRouter(prefix="/auth", tags=["auth"])
 
 
 @router.post("/login", response_model=LoginResponse, responses={401: {}, 429: {}})
 def login(
-    data: LoginRequest, response: Response, session: SessionDep, settings: SettingsDep
+    data: LoginRequest,
+    request: Request,
+    response: Response,
+    session: SessionDep,
+    settings: SettingsDep,
 ) -> LoginResponse:
     issued = service.login(
         session=session, email=data.email, password=data.password, settings=settings
     )
-    response.set_cookie(
-        SESSION_COOKIE,
-        issued.token,
-        max_age=settings.session_absolute_hours * 3600,
-        httponly=True,
-        samesite="lax",
-        secure=not settings.is_embedded,
-        path="/",
-    )
+    set_session_cookie(response, issued.token, settings)
+    rotate_nonce(request)
     return LoginResponse(
         token=issued.token,
         expires_at=issued.session.expires_at,
+        csrf_token=csrf_token(request),
         user=UserRead.model_validate(issued.session.user),
     )
 
@@ -47,7 +47,7 @@ def logout(
 ) -> Response:
     service.logout(session=session, row=row)
     response = Response(status_code=204)
-    response.delete_cookie(SESSION_COOKIE, path="/")
+    clear_session_cookie(response)
     return response
 
 

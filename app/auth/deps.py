@@ -5,10 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Annotated
 
-from fastapi import Depends
+from fastapi import Depends, Request
 from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
+from app.auth.cookies import SESSION_COOKIE
 from app.auth.models import UserSession
 from app.auth.sessions import resolve_session
 from app.core.db import ModelT, SessionDep, get_or_404
@@ -16,23 +17,43 @@ from app.core.deps import SettingsDep
 from app.core.errors import AuthenticationError, PermissionDeniedError
 from app.users.models import User
 from app.users.roles import Role
-
-SESSION_COOKIE = "chamberlab_session"
+from app.web.csrf import check_token, submitted_token
 
 _bearer = HTTPBearer(auto_error=False, description="The token returned by POST /auth/login")
 _cookie = APIKeyCookie(name=SESSION_COOKIE, auto_error=False, description="Browser session")
 
 
+# What a plain HTML form (or a CORS "simple request") can send from another site; anything
+# else (PATCH, DELETE, a JSON body) needs a CORS preflight, which this service never grants.
+FORGEABLE_MEDIA_TYPES = frozenset(
+    {"", "application/x-www-form-urlencoded", "multipart/form-data", "text/plain"}
+)
+
+
+def cross_site_forgeable(request: Request) -> bool:
+    media_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    return request.method == "POST" and media_type in FORGEABLE_MEDIA_TYPES
+
+
 def current_session(
+    request: Request,
     session: SessionDep,
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     cookie: Annotated[str | None, Depends(_cookie)],
+    csrf: Annotated[str | None, Depends(submitted_token)],
 ) -> UserSession:
-    """The caller's live session, from ``Authorization: Bearer`` or the session cookie."""
+    """The caller's live session, from ``Authorization: Bearer`` or the session cookie.
+
+    A cookie is sent by the browser on its own, so a request that relies on it and
+    that another site could forge (see ``cross_site_forgeable``) must carry the
+    page's CSRF token. A bearer token is never sent on its own and needs none.
+    """
     token = bearer.credentials if bearer is not None else cookie
     if not token:
         raise AuthenticationError("not logged in")
+    if bearer is None and cross_site_forgeable(request):
+        check_token(request, csrf)
     return resolve_session(session=session, token=token, settings=settings)
 
 

@@ -20,4 +20,8 @@ class LoginResponse(BaseModel):
     token: str = Field(description="Bearer token for scripts; browsers use the session cookie")
     token_type: Literal["bearer"] = "bearer"
     expires_at: datetime = Field(description="Absolute expiry; idle sessions end earlier")
+    csrf_token: str = Field(
+        description="Send as X-CSRF-Token with form-encoded or bodiless POSTs that rely on the "
+        "session cookie (not needed with the bearer token)"
+    )
     user: UserRead

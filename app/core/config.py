@@ -36,6 +36,8 @@ class Settings(BaseSettings):
     job_time_limit_s: int = 600
     sweeper_interval_s: int = 30
     seed_demo: bool = True
+    # After every succeeded analysis: nothing, a check against the model, or a calibration.
+    auto_simulation: Literal["off", "check", "calibration"] = "off"
 
     @model_validator(mode="after")
     def _refuse_weak_production_secret(self) -> Settings:

@@ -68,6 +68,9 @@ def _enable_sqlite_foreign_keys(dbapi_connection: Any, _record: Any) -> None:
 
 _engines: dict[str, Engine] = {}
 
+# A server that is down or restarting answers "not now" within this, instead of hanging a request.
+CONNECT_TIMEOUT_S = 5
+
 
 def _new_engine(url: str) -> Engine:
     if url.startswith("sqlite"):
@@ -76,7 +79,10 @@ def _new_engine(url: str) -> Engine:
         )
         event.listen(engine, "connect", _enable_sqlite_foreign_keys)
         return engine
-    return create_engine(url, pool_pre_ping=True)
+    # pre-ping: after a database restart the pool replaces its dead connections by itself.
+    return create_engine(
+        url, pool_pre_ping=True, connect_args={"connect_timeout": CONNECT_TIMEOUT_S}
+    )
 
 
 def get_engine(database_url: str | None = None) -> Engine:

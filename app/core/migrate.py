@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 from alembic import command
@@ -15,6 +16,42 @@ from app.core.config import Settings
 from app.core.errors import ConfigurationError
 
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
+
+# Every module that defines tables (the same list as migrations/env.py).
+MODEL_MODULES = (
+    "app.users.models",
+    "app.auth.models",
+    "app.patients.models",
+    "app.visits.models",
+    "app.audit.models",
+    "app.recordings.models",
+    "app.analysis.models",
+    "app.simulations.models",
+)
+
+
+def load_all_models() -> None:
+    """Import every model module, so that ``Base.metadata`` holds the whole schema."""
+    for module in MODEL_MODULES:
+        importlib.import_module(module)
+
+
+def head_revision(database_url: str) -> str:
+    """The one schema revision this release's migrations end at."""
+    heads = ScriptDirectory.from_config(alembic_config(database_url)).get_heads()
+    if len(heads) != 1:
+        raise ConfigurationError(f"the migrations have {len(heads)} heads; expected one")
+    return heads[0]
+
+
+def current_revisions(database_url: str) -> set[str]:
+    """The revisions the database is at (empty for a database never migrated)."""
+    engine = create_engine(database_url, poolclass=pool.NullPool)
+    try:
+        with engine.connect() as connection:
+            return set(MigrationContext.configure(connection).get_current_heads())
+    finally:
+        engine.dispose()
 
 
 def alembic_config(database_url: str) -> Config:
@@ -40,12 +77,7 @@ def ensure_schema_current(database_url: str) -> None:
     on its first requests.
     """
     expected = set(ScriptDirectory.from_config(alembic_config(database_url)).get_heads())
-    engine = create_engine(database_url, poolclass=pool.NullPool)
-    try:
-        with engine.connect() as connection:
-            current = set(MigrationContext.configure(connection).get_current_heads())
-    finally:
-        engine.dispose()
+    current = current_revisions(database_url)
     if current != expected:
         state = f"at revision {', '.join(sorted(current))}" if current else "not created"
         raise ConfigurationError(

@@ -21,10 +21,12 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.analysis.models import AnalysisRun, RunStatus
 from app.analysis.service import latest_succeeded_runs
 from app.exports.columns import (
+    CALIBRATION,
     COLUMNS,
     DICTIONARY_HEADER,
     FIRST_VISIT,
     HEADER,
+    LATEST_CALIBRATION,
     RESULTS,
     dictionary_rows,
 )
@@ -58,6 +60,8 @@ def cohort_query(filters: CohortFilter) -> Select:
         .join(Patient, Patient.id == Visit.patient_id)
         .join(FIRST_VISIT, FIRST_VISIT.c.patient_id == Patient.id)
         .join(RESULTS, RESULTS.c.run_id == AnalysisRun.id)
+        .outerjoin(LATEST_CALIBRATION, LATEST_CALIBRATION.c.analysis_run_id == AnalysisRun.id)
+        .outerjoin(CALIBRATION, CALIBRATION.id == LATEST_CALIBRATION.c.simulation_run_id)
         .where(AnalysisRun.status == RunStatus.SUCCEEDED.value)
     )
     if not filters.all_runs:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sqlalchemy import Boolean, Float, Integer, String, func, select
+from sqlalchemy.orm import aliased
 from sqlalchemy.sql import ColumnElement
 from sqlalchemy.types import TypeEngine
 
@@ -25,6 +26,8 @@ from app.exports.sql import (
 )
 from app.patients.models import Patient
 from app.recordings.models import Recording
+from app.simulations.models import SimulationRun
+from app.simulations.service import latest_succeeded_calibrations
 from app.visits.models import Visit
 
 # The clinical protocol holds at most four pressures (50, 80, 100, 120 mmHg);
@@ -42,6 +45,10 @@ RESULTS = (
     .offset(0)
     .subquery("results")
 )
+
+# The run's latest succeeded calibration (the query joins it outer: most runs have none).
+LATEST_CALIBRATION = latest_succeeded_calibrations().subquery("latest_calibration")
+CALIBRATION = aliased(SimulationRun, name="calibration")
 
 FIRST_VISIT = (
     select(Visit.patient_id, func.min(Visit.visit_at).label("first_visit_at"))
@@ -193,6 +200,60 @@ COLUMNS: tuple[ExportColumn, ...] = (
         JsonJoin(RESULTS.c.result, ("recording", "warnings"), FLAG_SEPARATOR),
     ),
     text("estimator_version", "Estimator that computed the run", AnalysisRun.estimator_version),
+    integer(
+        "simulation_run_id",
+        "The run's latest succeeded calibration against the model; the calibrated columns "
+        "are empty without one",
+        CALIBRATION.id,
+    ),
+    number(
+        "mu_calibrated_kpa",
+        "kPa",
+        "μ corrected for the skin by the calibration (METHOD.md section 6)",
+        CALIBRATION.mu_calibrated_kpa,
+    ),
+    number(
+        "mu_calibrated_ci95_low_kpa",
+        "kPa",
+        "Calibrated μ 95 % interval, lower",
+        CALIBRATION.mu_calibrated_ci95_low_kpa,
+    ),
+    number(
+        "mu_calibrated_ci95_high_kpa",
+        "kPa",
+        "Calibrated μ 95 % interval, upper",
+        CALIBRATION.mu_calibrated_ci95_high_kpa,
+    ),
+    number(
+        "k_calibrated_m2",
+        "m²",
+        "k at the patient's calibrated M (eq. 22); empty without creep",
+        CALIBRATION.k_calibrated_m2,
+    ),
+    number(
+        "k_calibrated_ci95_low_m2",
+        "m²",
+        "Calibrated k 95 % interval, lower",
+        CALIBRATION.k_calibrated_ci95_low_m2,
+    ),
+    number(
+        "k_calibrated_ci95_high_m2",
+        "m²",
+        "Calibrated k 95 % interval, upper",
+        CALIBRATION.k_calibrated_ci95_high_m2,
+    ),
+    number("m_calibrated", "", "The patient's calibrated M (eq. 22)", CALIBRATION.m_calibrated),
+    number(
+        "rmse_mm",
+        "mm",
+        "RMSE over the holds of the calibrated re-simulation against the measured curve",
+        CALIBRATION.rmse_mm,
+    ),
+    text(
+        "simulator_version",
+        "Simulator that computed the calibration",
+        CALIBRATION.simulator_version,
+    ),
     text("ipc_mode", "IPC mode in effect", Visit.ipc_mode),
     integer("ipc_chambers", "IPC chambers", Visit.ipc_chambers),
     text(

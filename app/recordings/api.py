@@ -36,7 +36,11 @@ FormMm = Annotated[float | None, Form(description="millimetres")]
     status_code=202,
     response_model=UploadAccepted,
     summary="Upload a chamber-test recording and queue its analysis",
-    responses={413: {"description": "The file exceeds the upload limit"}},
+    responses={
+        409: {"description": "The visit already has this file (code duplicate_recording)"},
+        413: {"description": "The file exceeds the upload limit"},
+        507: {"description": "The recordings store cannot be written (disk full, read-only)"},
+    },
 )
 def upload_recording(
     visit_id: EntityId,
@@ -60,6 +64,9 @@ def upload_recording(
         float | None, Form(ge=0, le=100, allow_inf_nan=False, description="cm above the malleolus")
     ] = None,
     map: Annotated[text(500) | None, Form(description="column mapping, as --map")] = None,
+    allow_duplicate: Annotated[
+        bool, Form(description="store it even if this visit already has the same file")
+    ] = False,
 ) -> UploadAccepted:
     parameters = service.upload_parameters(
         pressures=pressures,
@@ -80,6 +87,7 @@ def upload_recording(
         parameters=parameters,
         column_map=map or None,
         gauge_site_cm=gauge_site_cm,
+        allow_duplicate=allow_duplicate,
     )
     recording, run = service.create_recording(
         session=session,

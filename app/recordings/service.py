@@ -15,13 +15,13 @@ from app.analysis.models import AnalysisRun
 from app.analysis.parameters import AnalysisParameters, parse_pressures
 from app.audit.service import record_event
 from app.audit.trail import Trail
-from app.core.errors import NotFoundError, UnprocessableError
+from app.core.errors import ConflictError, NotFoundError, UnprocessableError
 from app.core.schemas import refuse_clearing
 from app.core.validation import validation_problems
 from app.recordings.models import Limb, Recording
 from app.recordings.removal import delete_with_raw_files
 from app.recordings.schemas import ReanalyseRequest, RecordingUpdate
-from app.recordings.storage import RawFileStore
+from app.recordings.storage import RawFileStore, sha256_hex
 from app.users.models import User
 from app.visits.models import Visit
 from app.visits.service import get_visit
@@ -32,6 +32,17 @@ from estimator.recording import Recording as ParsedRecording
 T = TypeVar("T")
 
 FILENAME_MAX = 255
+
+
+class DuplicateRecordingError(ConflictError, status_code=409, code="duplicate_recording"):
+    """The visit already holds a file with these very bytes; the uploader must confirm."""
+
+    def __init__(self, existing_recording_id: int) -> None:
+        super().__init__(
+            f"this visit already has this file (recording {existing_recording_id}, same sha256); "
+            "upload it again with allow_duplicate=true to store a second copy"
+        )
+        self.existing_recording_id = existing_recording_id
 
 
 def recording_snapshot(recording: Recording) -> dict[str, Any]:
@@ -64,6 +75,7 @@ class Upload:
     parameters: AnalysisParameters
     column_map: str | None = None
     gauge_site_cm: float | None = None
+    allow_duplicate: bool = False
 
 
 def clean_filename(name: str | None) -> str:
@@ -113,6 +125,8 @@ def create_recording(
     """Store the file and queue its analysis; commits. Nothing is left half-stored on error."""
     visit = get_visit(session=session, visit_id=visit_id, user=actor)
     parsed = parse_upload(upload)
+    if not upload.allow_duplicate:
+        refuse_duplicate(session, visit_id=visit.id, sha256=sha256_hex(upload.data))
     stored = store.save(upload.data)
     try:
         recording = Recording(
@@ -145,6 +159,18 @@ def create_recording(
         store.delete(stored.storage_key)
         raise
     return recording, run
+
+
+def refuse_duplicate(session: Session, *, visit_id: int, sha256: str) -> None:
+    """A second copy of the same bytes in one visit is almost always a slip: ask first."""
+    existing = session.scalar(
+        select(Recording.id)
+        .where(Recording.visit_id == visit_id, Recording.sha256 == sha256)
+        .order_by(Recording.id)
+        .limit(1)
+    )
+    if existing is not None:
+        raise DuplicateRecordingError(existing)
 
 
 def recording_geometry(parameters: AnalysisParameters) -> dict[str, Any]:

@@ -4,11 +4,14 @@ Each file is named by a fresh uuid (the uploader's filename is metadata only)
 and its sha256 is kept beside the database row, so that a later read can prove
 the bytes are the ones that were analysed. A file is written to a temporary
 name, flushed to disk and then renamed, so that a crash never leaves a
-half-written file under a real name.
+half-written file under a real name. A disk that is full or read-only refuses
+the upload with a message that says so, before any row names the file.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import os
 import time
@@ -16,12 +19,39 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.core.errors import DomainError
+
 RAW_SUBDIR = "raw"
 TEMP_SUFFIX = ".partial"
 
 
 class StoredFileError(Exception):
     """A stored raw file is missing or no longer matches its checksum."""
+
+
+class StoreNotWritableError(DomainError, status_code=507, code="storage_unavailable"):
+    """The disk under the data directory refuses new files (full, read-only, no permission)."""
+
+
+# Why a write failed, in words an operator can act on; other errors stay unexpected.
+UNWRITABLE_CAUSES = {
+    errno.ENOSPC: "disk full",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EROFS: "read-only file system",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+}
+
+
+def unwritable_message(error: OSError) -> str | None:
+    """The upload's refusal for a write that failed with ``error``, or None if not a disk fault."""
+    cause = UNWRITABLE_CAUSES.get(error.errno)
+    if cause is None:
+        return None
+    return (
+        f"the recordings store cannot be written: {cause}. Nothing was saved; "
+        "try again later, and tell the administrator if it persists"
+    )
 
 
 @dataclass(frozen=True)
@@ -49,10 +79,34 @@ class RawFileStore:
         return self.root / str(uuid.UUID(storage_key))
 
     def save(self, data: bytes) -> StoredFile:
-        """Write ``data`` durably under a new key and return where it went."""
-        self.root.mkdir(parents=True, exist_ok=True)
+        """Write ``data`` durably under a new key and return where it went.
+
+        A full or read-only disk raises StoreNotWritableError and leaves nothing behind.
+        """
         key = str(uuid.uuid4())
-        final = self.path_for(key)
+        try:
+            self._write_durably(self.path_for(key), data)
+        except OSError as error:
+            message = unwritable_message(error)
+            if message is None:
+                raise
+            raise StoreNotWritableError(message) from error
+        return StoredFile(storage_key=key, sha256=sha256_hex(data), size_bytes=len(data))
+
+    def put(self, storage_key: str, data: bytes) -> None:
+        """Write ``data`` durably under an existing key (a restore); refuses to overwrite."""
+        final = self.path_for(storage_key)
+        if final.exists():
+            raise FileExistsError(f"raw file {storage_key} already exists in the store")
+        self._write_durably(final, data)
+
+    def stored_keys(self) -> list[str]:
+        """Every file the store holds (partial writes included), sorted."""
+        return sorted(path.name for path in self.root.iterdir()) if self.root.is_dir() else []
+
+    def _write_durably(self, final: Path, data: bytes) -> None:
+        """Temporary name, fsync, rename, fsync of the directory: all or nothing on disk."""
+        self.root.mkdir(parents=True, exist_ok=True)
         temp = final.with_name(final.name + TEMP_SUFFIX)
         try:
             with open(temp, "xb") as handle:
@@ -60,11 +114,13 @@ class RawFileStore:
                 handle.flush()
                 os.fsync(handle.fileno())
             os.replace(temp, final)
+            _fsync_directory(self.root)
         except BaseException:
-            temp.unlink(missing_ok=True)
+            # Cleaning up must not hide why the write failed (a read-only disk refuses it too).
+            with contextlib.suppress(OSError):
+                temp.unlink(missing_ok=True)
+                final.unlink(missing_ok=True)
             raise
-        _fsync_directory(self.root)
-        return StoredFile(storage_key=key, sha256=sha256_hex(data), size_bytes=len(data))
 
     def read(self, storage_key: str, *, sha256: str) -> bytes:
         """The stored bytes, checked against the checksum recorded at upload."""

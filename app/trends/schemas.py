@@ -10,8 +10,21 @@ from app.recordings.models import Limb
 from app.visits.schemas import Treatment
 
 
+class CalibratedPoint(BaseModel):
+    """The latest succeeded calibration of a limb point's analysis run: μ corrected for the
+    skin, k at the patient's own M (METHOD.md section 6)."""
+
+    simulation_run_id: int
+    mu_kpa: float | None
+    mu_ci95_kpa: tuple[float, float] | None
+    k_m2: float | None
+    k_ci95_m2: tuple[float, float] | None
+    m: float | None
+
+
 class LimbPoint(BaseModel):
-    """One limb at one visit: the latest succeeded run of its latest recording."""
+    """One limb at one visit: the latest succeeded run of its latest recording, and its
+    latest calibration (None when it has none)."""
 
     limb: Limb
     affected: bool
@@ -26,6 +39,7 @@ class LimbPoint(BaseModel):
     mu_change_pct: float | None
     k_change_m2: float | None
     k_change_pct: float | None
+    calibrated: CalibratedPoint | None = None
 
 
 class LimbRatio(BaseModel):

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from app.analysis.headline import headline_fields
+from app.analysis.models import AnalysisRun, RunStatus
+from app.audit.service import record_event
 from app.audit.trail import Trail
 from app.auth.deps import get_readable
 from app.core.db import count_rows
-from app.core.errors import UnprocessableError
+from app.core.errors import PermissionDeniedError, UnprocessableError
 from app.core.schemas import refuse_clearing
 from app.patients.service import get_patient
 from app.recordings.models import Recording
@@ -123,3 +128,100 @@ def delete_visit(*, session: Session, store: RawFileStore, visit_id: int, actor:
         record=visit,
         recordings=Recording.visit_id == visit.id,
     )
+
+
+@dataclass(frozen=True)
+class RecordingState:
+    """A recording of a visit, the state of its newest run and its newest succeeded result."""
+
+    recording_id: int
+    visit_id: int
+    limb: str
+    affected: bool
+    original_filename: str
+    uploaded_at: datetime
+    run_status: str | None
+    run_progress: float | None
+    result_run_id: int | None
+    mu_kpa: float | None
+    mu_ci95_kpa: tuple[float, float] | None
+    k_m2: float | None
+    k_ci95_m2: tuple[float, float] | None
+    k_status: str | None
+
+
+def _newest_run_id(*conditions: Any):
+    """Per recording row of the enclosing query, its newest run's id (of those matching)."""
+    return (
+        select(func.max(AnalysisRun.id))
+        .where(AnalysisRun.recording_id == Recording.id, *conditions)
+        .correlate(Recording)
+        .scalar_subquery()
+    )
+
+
+def recordings_of_visits(
+    *, session: Session, patient_id: int, visit_ids: Sequence[int], user: User
+) -> list[RecordingState]:
+    """The recordings of some of the patient's visits, in upload order, with their analysis
+    state, in one query; one audit row. For clinicians and therapists, as the recordings API."""
+    if not user.is_clinical:
+        raise PermissionDeniedError("recordings are shown to clinicians and therapists only")
+    if not visit_ids:
+        return []
+    latest = AnalysisRun.__table__.alias("latest_run")
+    result = AnalysisRun.__table__.alias("result_run")
+    rows = session.execute(
+        select(
+            Recording.id,
+            Recording.visit_id,
+            Recording.limb,
+            Recording.affected,
+            Recording.original_filename,
+            Recording.uploaded_at,
+            latest.c.status,
+            latest.c.progress,
+            result.c.id.label("result_run_id"),
+            result.c.mu_kpa,
+            result.c.mu_ci95_low_kpa,
+            result.c.mu_ci95_high_kpa,
+            result.c.k_m2,
+            result.c.k_ci95_low_m2,
+            result.c.k_ci95_high_m2,
+            result.c.k_status,
+        )
+        .join(Visit, Visit.id == Recording.visit_id)
+        .outerjoin(latest, latest.c.id == _newest_run_id())
+        .outerjoin(
+            result,
+            result.c.id == _newest_run_id(AnalysisRun.status == RunStatus.SUCCEEDED.value),
+        )
+        .where(Visit.patient_id == patient_id, Recording.visit_id.in_(list(visit_ids)))
+        .order_by(Recording.id)
+    ).all()
+    states = [
+        RecordingState(
+            recording_id=row.id,
+            visit_id=row.visit_id,
+            limb=row.limb,
+            affected=row.affected,
+            original_filename=row.original_filename,
+            uploaded_at=row.uploaded_at,
+            run_status=row.status,
+            run_progress=row.progress,
+            result_run_id=row.result_run_id,
+            **headline_fields(row),
+        )
+        for row in rows
+    ]
+    record_event(
+        session,
+        actor=user,
+        action="view",
+        entity_type="recording",
+        entity_id=None,
+        patient_id=patient_id,
+        detail=f"list of {len(states)} recordings of {len(visit_ids)} visits",
+    )
+    session.commit()
+    return states

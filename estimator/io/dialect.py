@@ -75,6 +75,8 @@ def decimal_mark(rows: Sequence[Sequence[str]], sep: str, where: str) -> str:
 
     With a comma separator a decimal comma is possible only inside quotes.
     """
+    if not any("," in cell for row in rows for cell in row):
+        return "."  # no cell holds a comma (the usual case): classifying them can be spared
     kinds = {cell_kind(cell) for row in rows for cell in row}
     if "comma" not in kinds:
         return "."

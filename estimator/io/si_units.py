@@ -6,6 +6,7 @@ import numpy as np
 
 from estimator.binning import sample_spacing_s
 from estimator.errors import RecordingError
+from estimator.regression import median
 from estimator.units import M_PER_CM, M_PER_MM, PA_PER_KPA, PA_PER_MMHG
 
 TIME_S_PER_UNIT = {"s": 1.0, "ms": 1e-3, "min": 60.0}
@@ -29,7 +30,7 @@ def typical(values: np.ndarray) -> float:
     """Median of about 10 000 evenly spaced finite samples: cheap and robust to spikes."""
     sample = values[:: max(1, values.size // 10_000)]
     sample = sample[np.isfinite(sample)]
-    return float(np.median(sample)) if sample.size else float("nan")
+    return median(sample) if sample.size else float("nan")
 
 
 def is_leg_circumference(circumference_m: float) -> bool:

@@ -37,6 +37,10 @@ class Source:
     def read_all(self) -> bytes:
         return self.path.read_bytes() if self.path is not None else (self.data or b"")
 
+    @property
+    def size_bytes(self) -> int:
+        return self.path.stat().st_size if self.path is not None else len(self.data or b"")
+
 
 def open_source(source: str | os.PathLike | bytes, filename: str | None) -> Source:
     if isinstance(source, bytes | bytearray | memoryview):
@@ -96,4 +100,6 @@ def file_kind(source: Source) -> str:
             f"{source.name} is a binary file of unknown type, not text; accepted: {ACCEPTED}"
         )
     text = decode_head(head, encoding, complete=len(head) < HEAD_BYTES)
-    return "labchart" if _LABCHART_KEYS.search(text) else "delimited"
+    # Every LabChart key is followed by "=" and a tab: without one, the regular expression
+    # (several times slower than a substring search over the head) need not run.
+    return "labchart" if "=\t" in text and _LABCHART_KEYS.search(text) else "delimited"

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimator.io.runs import indices
+from estimator.regression import median
 
 RISE_S = 0.05  # a motion artefact rises within this time
 MAX_SPIKE_S = 0.5  # and is back within this time
@@ -75,7 +76,7 @@ def _candidate_stretches(
     """Stretches where C changes by more than the threshold within ``lag`` samples."""
     step = max(1, (c_m.size - lag) // SUBSAMPLE)
     sampled = np.abs(np.subtract(c_m[lag:][::step], c_m[:-lag][::step]))
-    threshold = max(NOISE_FACTOR * MAD_TO_SIGMA * float(np.median(sampled)), MIN_SPIKE_M)
+    threshold = max(NOISE_FACTOR * MAD_TO_SIGMA * median(sampled), MIN_SPIKE_M)
     fast = _fast_changes(c_m, lag, threshold)
     if fast.size == 0:
         return fast, fast, threshold

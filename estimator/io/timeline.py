@@ -30,11 +30,26 @@ def rows_with_time(
     ]
 
 
+def increases_strictly(t_s: np.ndarray) -> bool:
+    """Every value above the one before it (false wherever a NaN is involved)."""
+    return bool(np.all(t_s[1:] > t_s[:-1]))
+
+
+def is_clean_time(t_s: np.ndarray) -> bool:
+    """Complete, finite and strictly increasing, proved by one comparison pass: a NaN fails
+    every comparison, and values between two finite ends are finite."""
+    return (
+        t_s.size >= 2
+        and bool(np.isfinite(t_s[0]) and np.isfinite(t_s[-1]))
+        and increases_strictly(t_s)
+    )
+
+
 def check_increasing(
     t_s: np.ndarray, row_of: np.ndarray | None, column: str, rows: RowLocator
 ) -> None:
     """Time must increase strictly; say where it does not (``row_of``: table row of each sample)."""
-    if np.all(t_s[1:] > t_s[:-1]):
+    if increases_strictly(t_s):
         return
     steps = np.diff(t_s)
     k = int(np.argmax(~(steps > 0)))

@@ -24,34 +24,64 @@ def _text_cells(series: pd.Series) -> pd.Series:
     return text.mask(text.isin(MISSING_MARKS))
 
 
-def _check_finite(values: np.ndarray, header: ColumnHeader, rows: RowLocator) -> bool:
-    """An error at the first infinite value ("inf", "1e999"); else whether ``values`` are
-    known to have no missing one (False: there may be some)."""
-    # A NaN or an infinity makes the sum non-finite: the usual case takes one pass and no
-    # temporary array (an overflowing sum of finite values is looked at one by one).
-    if np.isfinite(np.sum(values)):
+SCALE_CHUNK = 65_536  # samples scaled and summed at a time (512 kB: stays in cache)
+
+
+def _scaled(values: np.ndarray, scale: float | None) -> tuple[np.ndarray, float]:
+    """``values * scale`` (``values`` itself when ``scale`` is None) and the sum of the
+    result. The product is taken a chunk at a time and each chunk summed while it is still
+    in the processor cache: one pass over the column instead of two."""
+    if scale is None:
+        return values, float(np.sum(values))
+    scaled, total = np.empty_like(values), 0.0
+    for first in range(0, values.size, SCALE_CHUNK):
+        chunk = slice(first, first + SCALE_CHUNK)
+        total += float(np.sum(np.multiply(values[chunk], scale, out=scaled[chunk])))
+    return scaled, total
+
+
+def _check_finite(
+    values: np.ndarray, total: float, raw: np.ndarray, header: ColumnHeader, rows: RowLocator
+) -> bool:
+    """An error at the first infinite value ("inf", "1e999"; the cell as read, ``raw``, is
+    named); else whether ``values`` are known to have no missing one (False: there may be
+    some). ``total`` is the sum of ``values``."""
+    # A NaN or an infinity makes the sum non-finite: the usual case needs no further pass
+    # and no temporary array (an overflowing sum of finite values is looked at one by one).
+    if np.isfinite(total):
         return True
     infinite = np.isinf(values)
     if infinite.any():
         row = _first_row(infinite)
         raise RecordingError(
-            f"{rows.where(row)}, column {header.name!r}: the value {values[row]} is not finite"
+            f"{rows.where(row)}, column {header.name!r}: the value {raw[row]} is not finite"
         )
     return False
 
 
+def is_number_column(series: pd.Series) -> bool:
+    """True when pandas already parsed the column as numbers (not booleans)."""
+    return pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)
+
+
 def numeric_values(
-    series: pd.Series, header: ColumnHeader, rows: RowLocator, decimal: str
+    series: pd.Series,
+    header: ColumnHeader,
+    rows: RowLocator,
+    decimal: str,
+    scale: float | None = None,
 ) -> tuple[np.ndarray, bool]:
     """The column as float64 with NaN for missing cells, and whether none is known missing.
 
     Numbers pandas already parsed pass through untouched (the fast path);
     a text column is converted here so that the first non-numeric cell can
-    be named by line and column.
+    be named by line and column. With ``scale`` (a unit's factor to SI) the values come
+    back multiplied by it, as a new array, in the same pass as the check for infinities.
     """
-    if pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series):
-        values = series.to_numpy(dtype=np.float64)
-        return values, _check_finite(values, header, rows)
+    if is_number_column(series):
+        raw = series.to_numpy(dtype=np.float64)
+        values, total = _scaled(raw, scale)
+        return values, _check_finite(values, total, raw, header, rows)
     text = _text_cells(series)
     if decimal == ",":
         text = text.str.replace(",", ".", regex=False)
@@ -62,8 +92,9 @@ def numeric_values(
         raise RecordingError(
             f"{rows.where(row)}, column {header.name!r}: {series.iloc[row]!r} is not a number"
         )
-    values = numbers.to_numpy(dtype=np.float64, na_value=np.nan)
-    return values, _check_finite(values, header, rows)
+    raw = numbers.to_numpy(dtype=np.float64, na_value=np.nan)
+    values, total = _scaled(raw, scale)
+    return values, _check_finite(values, total, raw, header, rows)
 
 
 def _first_text(series: pd.Series) -> str | None:

@@ -11,6 +11,7 @@ import pandas as pd
 
 from estimator.errors import RecordingError
 from estimator.io.header import headers_from_rows, is_units_row
+from estimator.io.limits import bounded_rows
 from estimator.io.sniff import Source
 from estimator.io.table import RawTable, RowLocator
 
@@ -40,7 +41,9 @@ def _sheet_rows(source: Source) -> tuple[str, list[tuple]]:
     try:
         workbook = openpyxl.load_workbook(source.stream(), read_only=True, data_only=True)
         sheet = workbook.worksheets[0]
-        return sheet.title, list(sheet.iter_rows(min_row=1, values_only=True))
+        return sheet.title, bounded_rows(source.name, sheet.iter_rows(values_only=True))
+    except RecordingError:
+        raise
     # openpyxl and its XML parser fail in many ways on damaged files; all mean "unreadable".
     except Exception as error:
         raise RecordingError(f"{source.name}: the workbook cannot be read ({error})") from error

@@ -118,3 +118,25 @@ def test_burg_pools_the_lag_one_products_within_stretches_only():
     )
     assert model.order == 1
     assert model.innovation_variance == pytest.approx((x @ x / x.size) * (1 - reflection**2))
+
+
+@settings(max_examples=15)
+@given(seed=st.integers(0, 10_000), sizes=lengths)
+def test_stacked_covariances_are_the_dense_toeplitz_sandwich(seed, sizes):
+    # C Γ Cᵀ with Γ built in full, against the frequency-domain sum over lags.
+    designs, ys = _noisy_lines(seed, sizes)
+    fits = robust_fits(designs, ys)
+    noise = noise_model([f.psi for f in fits], 5)
+    for fit, covariance in zip(fits, covariances(fits, noise), strict=True):
+        n = fit.design.shape[0]
+        gamma = np.zeros(n)
+        known = min(n, noise.autocovariance.size)
+        gamma[:known] = noise.autocovariance[:known]
+        q, r = np.linalg.qr(fit.design)
+        weighted = q * fit.prior[:, None]
+        influence = np.linalg.pinv(q.T @ (weighted * fit.psi_slope[:, None])) @ weighted.T
+        middle = influence @ toeplitz(gamma) @ influence.T
+        white = noise.innovation_variance * influence @ influence.T
+        floor = max(1.0, float(np.max(np.diag(white) / np.diag(middle))))
+        back = np.linalg.inv(r)
+        np.testing.assert_allclose(covariance, back @ (floor * middle) @ back.T, rtol=1e-9)

@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from estimator.analysis import AnalysisParams, analyze
 from estimator.synthetic import DemoParameters, synthesize
-from estimator.uncertainty import permeability_interval
+from estimator.uncertainty import (
+    permeability_interval,
+    shear_modulus_interval,
+    shear_modulus_intervals,
+)
+from estimator.units import M_PER_MM, PA_PER_MMHG
 
 # Noise only: the synthetic truth has exact R_0 and M, so their bounds would make any
 # interval cover it.
@@ -102,3 +110,29 @@ def test_intervals_contain_their_estimate():
     assert estimate.mu_ci95_pa[0] < estimate.mu_pa < estimate.mu_ci95_pa[1]
     assert estimate.k_ci95_m2[0] < estimate.k_m2 < estimate.k_ci95_m2[1]
     assert estimate.mu_pa == pytest.approx(9400, rel=0.03)
+
+
+@settings(max_examples=30)
+@given(
+    cycles=st.lists(
+        st.tuples(
+            st.floats(20.0, 150.0),  # pressure, mmHg
+            st.floats(1.0, 60.0),  # ΔC_u, mm
+            st.floats(0.0, 0.5),  # its SE, mm
+        ),
+        min_size=1,
+        max_size=8,
+    ),
+    r0_uncertainty_mm=st.floats(0.0, 5.0),
+)
+def test_the_intervals_of_several_cycles_are_each_cycles_own(cycles, r0_uncertainty_mm):
+    geometry = NOISY.geometry
+    pressure, dcu, se = (np.array(column) for column in zip(*cycles, strict=True))
+    delta = r0_uncertainty_mm * M_PER_MM
+    low, high = shear_modulus_intervals(
+        pressure * PA_PER_MMHG, geometry, dcu * M_PER_MM, se * M_PER_MM, delta
+    )
+    for i, (p, d, s) in enumerate(cycles):
+        alone = shear_modulus_interval(p * PA_PER_MMHG, geometry, d * M_PER_MM, s * M_PER_MM, delta)
+        assert alone[0] <= alone[1]
+        assert (low[i], high[i]) == pytest.approx(alone, rel=1e-12)

@@ -51,6 +51,8 @@ def add_user(database_url: str, roles: tuple[Role, ...], *, label: str = "user")
 
 
 def log_in(client: TestClient, email: str, password: str = TEST_PASSWORD) -> str:
+    """Log ``client`` in (cookie jar and CSRF header, as a page would); the bearer token."""
     response = client.post("/api/v1/auth/login", json={"email": email, "password": password})
     assert response.status_code == 200, response.text
+    client.headers["X-CSRF-Token"] = response.json()["csrf_token"]
     return response.json()["token"]

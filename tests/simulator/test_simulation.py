@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from estimator.geometry import Geometry
-from simulator import Protocol, Scenario, SimulatorError, Skin, simulate
+from simulator import Cycle, Protocol, Scenario, SimulatorError, Skin, simulate
 from simulator.spaces import build_spaces
 from tests.simulator.sections import paper_section
 
@@ -59,3 +59,11 @@ def test_unknown_model_and_mesh_are_rejected():
 def test_skin_as_thick_as_the_layer_is_rejected():
     with pytest.raises(SimulatorError, match="skin"):
         simulate(Scenario(GEOMETRY, skin=Skin(thickness_m=0.03)))
+
+
+def test_a_hold_too_short_to_split_is_left_out_with_the_reason():
+    long, short = Cycle(6666.0, 5.0, 90.0, 20.0), Cycle(10666.0, 5.0, 30.0, 10.0)
+    protocol = Protocol((long, short))
+    result = simulate(Scenario(GEOMETRY, protocol=protocol, model="linear", mesh="coarse"))
+    assert [c.hold.index for c in result.cycles] == [0]
+    assert any("cycle 2" in w and "not split" in w for w in result.warnings)

@@ -140,8 +140,13 @@ def test_logout_revokes_the_session(
 ) -> None:
     user = add_user(postgres_url, (Role.ADMIN,))
     client = make_client(postgres_url)
-    token = login(client, user.email).json()["token"]
-    response = client.post("/api/v1/auth/logout")
+    answer = login(client, user.email).json()
+    token = answer["token"]
+    # Relying on the cookie alone, a bodiless POST could be forged by another site: refused.
+    forged = client.post("/api/v1/auth/logout")
+    assert forged.status_code == 403
+    assert forged.json()["code"] == "csrf_failed"
+    response = client.post("/api/v1/auth/logout", headers={"X-CSRF-Token": answer["csrf_token"]})
     assert response.status_code == 204
     assert 'chamberlab_session=""' in response.headers["set-cookie"]
     stranger = make_client(postgres_url)

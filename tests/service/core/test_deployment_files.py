@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[3]
-SERVICES = {"postgres", "redis", "migrate", "api", "worker"}
+SERVICES = {"postgres", "redis", "migrate", "api", "worker", "simulation-worker"}
 LONG_RUNNING = ("postgres", "redis", "api", "worker")
+WORKERS = ("worker", "simulation-worker")
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ def test_the_migration_runs_once_before_the_api_and_worker_start(compose: dict):
     services = compose["services"]
     assert services["migrate"]["command"] == ["chamberlab", "migrate"]
     assert services["migrate"]["depends_on"]["postgres"]["condition"] == "service_healthy"
-    for name in ("api", "worker"):
+    for name in ("api", *WORKERS):
         depends = services[name]["depends_on"]
         assert depends["migrate"]["condition"] == "service_completed_successfully", name
         assert depends["redis"]["condition"] == "service_healthy", name
@@ -38,7 +39,7 @@ def test_the_migration_runs_once_before_the_api_and_worker_start(compose: dict):
 
 def test_api_and_worker_share_the_raw_data_volume_at_the_data_dir(compose: dict):
     services = compose["services"]
-    mounts = {name: set(services[name]["volumes"]) for name in ("api", "worker")}
+    mounts = {name: set(services[name]["volumes"]) for name in ("api", *WORKERS)}
     for name, volumes in mounts.items():
         data_dir = services[name]["environment"]["CHAMBERLAB_DATA_DIR"]
         assert f"rawdata:{data_dir}" in volumes, name
@@ -46,13 +47,20 @@ def test_api_and_worker_share_the_raw_data_volume_at_the_data_dir(compose: dict)
 
 
 def test_every_service_of_the_image_builds_it_and_runs_in_production(compose: dict):
-    for name in ("migrate", "api", "worker"):
+    for name in ("migrate", "api", *WORKERS):
         service = compose["services"][name]
         assert service["build"] == "." and service["image"] == "chamberlab:latest", name
         environment = service["environment"]
         assert environment["CHAMBERLAB_ENV"] == "production", name
         assert environment["CHAMBERLAB_REDIS_URL"].startswith("redis://redis:"), name
         assert environment["CHAMBERLAB_DATABASE_URL"].startswith("postgresql+psycopg://"), name
+
+
+def test_simulations_have_a_worker_of_their_own(compose: dict):
+    command = compose["services"]["simulation-worker"]["command"]
+    assert command[:4] == ["chamberlab", "worker", "--queue", "simulation"]
+    assert "--no-sweeper" in command  # the analysis worker runs the one sweeper
+    assert "--queue" not in compose["services"]["worker"]["command"]
 
 
 def test_no_secret_is_written_into_the_deployment_files(compose: dict):

@@ -11,10 +11,12 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from schemathesis.specs.openapi.schemas import OpenApiSchema
 
+from app.audit.redaction import IDENTIFYING_FIELDS, REDACTED
 from app.core.config import Settings
 from app.core.db import get_engine
 from app.core.migrate import upgrade_database
 from app.main import API_PREFIX, create_app
+from app.users.roles import Role
 from tests.service.accounts import ROLE_SETS, add_user, log_in
 from tests.support.services import (
     create_scratch_database,
@@ -27,6 +29,40 @@ SCHEMA_PATH = f"{API_PREFIX}/openapi.json"
 EXAMPLES_PER_OPERATION = 8
 # Without a login every operation but one stops at the session check.
 ANONYMOUS_EXAMPLES = 3
+
+
+CLINICAL_ROLES = {Role.CLINICIAN, Role.THERAPIST}
+SECRET_KEYS = frozenset({"password", "password_hash", "token_hash"})
+# Record types whose identifying fields only clinical roles may read.
+PERSONAL_PATHS = ("/patients", "/visits", "/recordings")
+
+
+def _keys(value: object) -> Iterator[tuple[str, object]]:
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield key, item
+            yield from _keys(item)
+    elif isinstance(value, list):
+        for item in value:
+            yield from _keys(item)
+
+
+def leaked_fields(path: str, body: object, *, clinical: bool) -> set[str]:
+    """Fields of ``body`` that the caller may not see: secrets always; identifying fields of
+    patients, visits and recordings (and their unredacted audit values) without a clinical
+    role."""
+    leaks = {key for key, _ in _keys(body) if key in SECRET_KEYS}
+    if clinical:
+        return leaks
+    identifying = {field for fields in IDENTIFYING_FIELDS.values() for field in fields}
+    route = path.removeprefix(API_PREFIX)
+    if route.startswith(PERSONAL_PATHS):
+        leaks |= {key for key, _ in _keys(body) if key in identifying}
+    if route.startswith("/audit-events"):
+        for key, value in _keys(body):
+            if key in {"old", "new"} and isinstance(value, dict):
+                leaks |= {k for k, v in value.items() if k in identifying and v != REDACTED}
+    return leaks
 
 
 def operation_labels() -> list[str]:
@@ -81,5 +117,20 @@ def test_no_server_errors(
     def run(case: schemathesis.Case) -> None:
         response = case.call(headers=headers)
         assert response.status_code < 500, f"{case.method} {case.formatted_path}: {response.text}"
+        if response.status_code < 300 and "json" in response.headers.get("content-type", ""):
+            clinical = role is not None and bool(set(ROLE_SETS[role]) & CLINICAL_ROLES)
+            leaks = leaked_fields(case.formatted_path, response.json(), clinical=clinical)
+            assert not leaks, f"{case.method} {case.formatted_path} shows {leaks} to {role}"
 
     run()
+
+
+def test_the_leak_check_finds_what_it_looks_for() -> None:
+    patient = {"id": 1, "study_code": "P-1", "name": "Jan Novák", "notes": "x"}
+    assert leaked_fields("/api/v1/patients/1", patient, clinical=False) == {"name", "notes"}
+    assert leaked_fields("/api/v1/patients/1", patient, clinical=True) == set()
+    event = {"items": [{"entity_type": "patient", "old": {"name": REDACTED}, "new": {"name": "A"}}]}
+    assert leaked_fields("/api/v1/audit-events", event, clinical=False) == {"name"}
+    assert leaked_fields("/api/v1/users", {"items": [{"password_hash": "h"}]}, clinical=True) == {
+        "password_hash"
+    }

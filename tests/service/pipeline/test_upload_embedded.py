@@ -211,7 +211,7 @@ def test_recordings_are_listed_corrected_and_deleted_by_an_admin(
 ):
     clinic, base = sqlite_clinic, f"{API_PREFIX}/visits/{sqlite_clinic.visit.id}/recordings"
     left = clinic.upload(fast_csv).json()
-    right = clinic.upload(fast_csv, limb="right", affected="false").json()
+    right = clinic.upload(fast_csv, limb="right", affected="false", allow_duplicate="true").json()
     clinic.wait_for_run(right["analysis_run_id"])
 
     listed = clinic.client.get(base, headers=clinic.headers("therapist")).json()

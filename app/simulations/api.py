@@ -1,0 +1,61 @@
+"""Simulation API: request a re-simulation or calibration of an analysis run, read it back."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, status
+
+from app.auth.deps import ClinicalUser, ClinicianUser
+from app.core.db import SessionDep
+from app.core.schemas import EntityId
+from app.jobs.dispatcher import Dispatcher, request_dispatcher
+from app.simulations import service
+from app.simulations.parameters import SimulationParameters
+from app.simulations.schemas import SimulationRequest, SimulationRunRead, SimulationRunSummary
+
+router = APIRouter(tags=["simulations"])
+
+DispatcherDep = Annotated[Dispatcher, Depends(request_dispatcher)]
+
+
+@router.post(
+    "/analysis-runs/{run_id}/simulations",
+    response_model=SimulationRunSummary,
+    status_code=status.HTTP_202_ACCEPTED,
+    responses={409: {"description": "The analysis run has not succeeded"}},
+)
+def request_simulation(
+    run_id: EntityId,
+    body: SimulationRequest,
+    user: ClinicianUser,
+    session: SessionDep,
+    dispatcher: DispatcherDep,
+) -> SimulationRunSummary:
+    """Queue a check against the model or a calibration; the analysis run is not changed."""
+    row = service.create_simulation(
+        session=session,
+        analysis_run_id=run_id,
+        parameters=SimulationParameters(**body.model_dump()),
+        user=user,
+    )
+    dispatcher.dispatch_simulations([row.id])
+    session.refresh(row)
+    return SimulationRunSummary.model_validate(row)
+
+
+@router.get("/analysis-runs/{run_id}/simulations", response_model=list[SimulationRunSummary])
+def list_simulations(
+    run_id: EntityId, user: ClinicalUser, session: SessionDep
+) -> list[SimulationRunSummary]:
+    rows = service.simulations_of_analysis_run(session=session, analysis_run_id=run_id, user=user)
+    return [SimulationRunSummary.model_validate(row) for row in rows]
+
+
+@router.get("/simulation-runs/{simulation_id}", response_model=SimulationRunRead)
+def read_simulation(
+    simulation_id: EntityId, user: ClinicalUser, session: SessionDep
+) -> SimulationRunRead:
+    return SimulationRunRead.model_validate(
+        service.view_simulation(session=session, simulation_id=simulation_id, user=user)
+    )

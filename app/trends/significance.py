@@ -1,0 +1,154 @@
+"""Is a change since baseline larger than the measurements can resolve? And how to say it.
+
+Two measurements each carry a 95 % interval. Their difference is taken as
+real only when it exceeds the two half-widths combined in quadrature (the
+half-width of the difference of two independent estimates). μ's interval is
+symmetric enough to use in kPa; k's interval is asymmetric (it is symmetric
+on log k), so k is compared as ln k and its change is reported in per cent.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+from app.web.numbers import format_number
+
+
+class Direction(StrEnum):
+    UP = "up"
+    DOWN = "down"
+    FLAT = "flat"  # within the combined uncertainty
+    UNKNOWN = "unknown"  # an interval is missing: the change cannot be judged
+
+
+ARROWS = {Direction.UP: "↑", Direction.DOWN: "↓", Direction.FLAT: "→", Direction.UNKNOWN: "?"}
+
+Interval = tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class Change:
+    """A change from baseline to latest, on the scale it is judged on."""
+
+    delta: float  # μ: kPa; k: ln(k / k_baseline)
+    uncertainty: float | None  # combined 95 % half-width on the same scale; None if unknown
+    direction: Direction
+
+    @property
+    def arrow(self) -> str:
+        return ARROWS[self.direction]
+
+    @property
+    def percent(self) -> float:
+        """For a change on the log scale: the relative change in per cent."""
+        return 100.0 * math.expm1(self.delta)
+
+
+def half_width(low: float, high: float) -> float:
+    return (high - low) / 2.0
+
+
+def combined(first: float, second: float) -> float:
+    """The half-width of a difference of two independent estimates (quadrature sum)."""
+    return math.hypot(first, second)
+
+
+def judge(delta: float, uncertainty: float | None) -> Direction:
+    if uncertainty is None or not math.isfinite(uncertainty):
+        return Direction.UNKNOWN
+    if abs(delta) <= uncertainty:
+        return Direction.FLAT
+    return Direction.UP if delta > 0 else Direction.DOWN
+
+
+def _valid_interval(interval: Interval, *, positive: bool) -> bool:
+    if interval is None:
+        return False
+    low, high = interval
+    if not (math.isfinite(low) and math.isfinite(high)) or high < low:
+        return False
+    return low > 0 if positive else True
+
+
+def mu_change(
+    baseline_kpa: float, baseline_ci: Interval, latest_kpa: float, latest_ci: Interval
+) -> Change:
+    """μ's change in kPa, judged against the combined 95 % half-widths."""
+    delta = latest_kpa - baseline_kpa
+    uncertainty = None
+    if _valid_interval(baseline_ci, positive=False) and _valid_interval(latest_ci, positive=False):
+        uncertainty = combined(half_width(*baseline_ci), half_width(*latest_ci))
+    return Change(delta=delta, uncertainty=uncertainty, direction=judge(delta, uncertainty))
+
+
+def k_change(
+    baseline_m2: float, baseline_ci: Interval, latest_m2: float, latest_ci: Interval
+) -> Change:
+    """k's change as ln(k / k_baseline), judged against the combined half-widths of ln k."""
+    if baseline_m2 <= 0 or latest_m2 <= 0:
+        raise ValueError("permeability must be positive to compare on a log scale")
+    delta = math.log(latest_m2) - math.log(baseline_m2)
+    uncertainty = None
+    if _valid_interval(baseline_ci, positive=True) and _valid_interval(latest_ci, positive=True):
+        log_widths = [
+            half_width(math.log(low), math.log(high)) for low, high in (baseline_ci, latest_ci)
+        ]
+        uncertainty = combined(*log_widths)
+    return Change(delta=delta, uncertainty=uncertainty, direction=judge(delta, uncertainty))
+
+
+def _size(value: float) -> str:
+    """A change's size as people read it: 0.1 below 10, whole numbers above."""
+    return f"{abs(value):.1f}" if abs(value) < 10 else f"{abs(value):.0f}"
+
+
+def _signed(value: float) -> str:
+    text = _size(value)
+    if float(text) == 0:
+        return text
+    return ("+" if value > 0 else "−") + text
+
+
+VERDICT = {
+    Direction.UP: "larger than the measurement uncertainty",
+    Direction.DOWN: "larger than the measurement uncertainty",
+    Direction.FLAT: "within the measurement uncertainty",
+    Direction.UNKNOWN: "but its measurement uncertainty is not known, so it cannot be judged",
+}
+
+
+def describe_mu(change: Change) -> str:
+    """E.g. "μ rose 4.1 kPa since baseline, larger than the measurement uncertainty (±1.2 kPa)"."""
+    size = _size(change.delta)
+    if change.direction is Direction.UP:
+        head = f"μ rose {size} kPa since baseline"
+    elif change.direction is Direction.DOWN:
+        head = f"μ fell {size} kPa since baseline"
+    else:
+        head = f"μ changed by {_signed(change.delta)} kPa since baseline"
+    return f"{head}, {VERDICT[change.direction]}{_plusminus(change.uncertainty, ' kPa')}."
+
+
+def describe_k(change: Change) -> str:
+    """E.g. "k changed by −12 % since baseline, within the measurement uncertainty"."""
+    percent = change.percent
+    if change.direction is Direction.UP:
+        head = f"k rose {_size(percent)} % since baseline"
+    elif change.direction is Direction.DOWN:
+        head = f"k fell {_size(percent)} % since baseline"
+    else:
+        head = f"k changed by {_signed(percent)} % since baseline"
+    return f"{head}, {VERDICT[change.direction]}{_plusminus_factor(change.uncertainty)}."
+
+
+def _plusminus(uncertainty: float | None, unit: str) -> str:
+    return "" if uncertainty is None else f" (±{format_number(uncertainty, 2)}{unit})"
+
+
+def _plusminus_factor(log_uncertainty: float | None) -> str:
+    """The combined log-scale half-width as the factor it allows (e.g. "a factor of 1.4")."""
+    if log_uncertainty is None:
+        return ""
+    return f" (a factor of {format_number(math.exp(log_uncertainty), 2)} either way)"

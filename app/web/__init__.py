@@ -1,0 +1,1 @@
+"""Server-rendered pages: templates, CSRF, security headers, HTML error pages, static files."""

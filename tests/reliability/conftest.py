@@ -1,0 +1,143 @@
+"""Fixtures of the fault scenarios: private servers, a clinic on them, workers and traffic.
+
+Every scenario runs on a PostgreSQL cluster and a Redis of its own (see
+``private_services``), so that stopping them disturbs nobody else. Missing
+server binaries skip the scenarios with the reason, except under CI.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from app.core.db import dispose_engines
+from app.core.migrate import upgrade_database
+from tests.reliability.private_services import (
+    PrivatePostgres,
+    PrivateRedis,
+    missing_postgres,
+    missing_redis,
+)
+from tests.reliability.traffic import Traffic
+from tests.service.conftest import make_account, make_client, make_settings, sqlite_url
+from tests.service.pipeline.conftest import Clinic, fast_csv, make_clinic, sqlite_clinic
+from tests.service.pipeline.worker_process import WorkerProcess
+from tests.support.services import require
+
+__all__ = [
+    "fast_csv",
+    "make_account",
+    "make_client",
+    "make_clinic",
+    "make_settings",
+    "sqlite_clinic",
+    "sqlite_url",
+]
+
+# Short, so that a run orphaned by a killed worker counts as stuck within seconds.
+JOB_TIME_LIMIT_S = 5
+
+
+@pytest.fixture(scope="session")
+def private_postgres() -> Iterator[PrivatePostgres]:
+    """A PostgreSQL cluster of these tests alone, which the scenarios may stop and restart."""
+    require(missing_postgres(), "private PostgreSQL")
+    server = PrivatePostgres()
+    try:
+        server.start()
+        yield server
+    finally:
+        dispose_engines()
+        server.remove()
+
+
+@pytest.fixture
+def reliability_db(private_postgres: PrivatePostgres) -> str:
+    """A migrated database of this test's own on the private cluster."""
+    if not private_postgres.is_running():  # a failed scenario may have left it stopped
+        private_postgres.start()
+    url = private_postgres.create_database(f"reliability_{uuid.uuid4().hex[:10]}")
+    upgrade_database(url)
+    return url
+
+
+@pytest.fixture
+def private_redis(tmp_path: Path) -> Iterator[PrivateRedis]:
+    require(missing_redis(), "private Redis")
+    server = PrivateRedis(tmp_path / "redis")
+    server.start()
+    yield server
+    server.stop()
+
+
+@pytest.fixture
+def job_time_limit_s() -> int:
+    """Overridden by a scenario that needs jobs to outlive a longer outage."""
+    return JOB_TIME_LIMIT_S
+
+
+@pytest.fixture
+def service_env(
+    reliability_db: str,
+    private_redis: PrivateRedis,
+    job_time_limit_s: int,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> dict[str, str]:
+    """The settings that the test's API and its worker processes share."""
+    prefix = f"rel-{uuid.uuid4().hex[:8]}-"
+    monkeypatch.setenv("CHAMBERLAB_QUEUE_PREFIX", prefix)
+    return {
+        **os.environ,
+        "CHAMBERLAB_ENV": "development",
+        "CHAMBERLAB_DATABASE_URL": reliability_db,
+        "CHAMBERLAB_REDIS_URL": private_redis.url(),
+        "CHAMBERLAB_DATA_DIR": str(tmp_path / "data"),
+        "CHAMBERLAB_QUEUE_PREFIX": prefix,
+        "CHAMBERLAB_JOB_TIME_LIMIT_S": str(job_time_limit_s),
+        "CHAMBERLAB_SWEEPER_INTERVAL_S": "1",
+    }
+
+
+@pytest.fixture
+def start_worker(
+    service_env: dict[str, str], tmp_path: Path
+) -> Iterator[Callable[[], WorkerProcess]]:
+    """Start ``chamberlab worker`` processes (with the sweeper); all are stopped at the end."""
+    started: list[WorkerProcess] = []
+
+    def start() -> WorkerProcess:
+        worker = WorkerProcess(service_env, tmp_path / f"worker-{len(started)}.log")
+        started.append(worker)
+        return worker
+
+    yield start
+    for worker in started:
+        worker.stop()
+
+
+@pytest.fixture
+def clinic(
+    service_env: dict[str, str], make_clinic: Callable[..., Clinic], job_time_limit_s: int
+) -> Clinic:
+    """The API on the private servers, with accounts, a patient and a visit."""
+    return make_clinic(
+        service_env["CHAMBERLAB_DATABASE_URL"],
+        env="development",
+        redis_url=service_env["CHAMBERLAB_REDIS_URL"],
+        data_dir=Path(service_env["CHAMBERLAB_DATA_DIR"]),
+        job_time_limit_s=job_time_limit_s,
+        sweeper_interval_s=1,
+    )
+
+
+@pytest.fixture
+def traffic(clinic: Clinic) -> Iterator[Traffic]:
+    """Uploads of distinct recordings in the background while a fault happens."""
+    load = Traffic(clinic)
+    yield load
+    load.stop()
