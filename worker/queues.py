@@ -6,7 +6,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ANALYSIS_TASK = "chamberlab.analyse_run"
 SWEEP_TASK = "chamberlab.sweep"
-SIMULATION_TASK = "chamberlab.simulate_run"
+SIMULATION_TASK = "simulation.run"
 
 
 class QueueSettings(BaseSettings):
