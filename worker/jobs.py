@@ -92,6 +92,7 @@ def analyse_run(run_id: int, context: JobContext) -> str | None:
         _release(run_id, attempt, context)
         raise
     except Exception as error:
+        stop_if_shutting_down(error, lambda: _release_once(run_id, attempt, context))
         # A bug, or a result the database refuses: retrying would fail the same way.
         log.exception("analysis run %s failed unexpectedly", run_id)
         message = f"internal error while analysing or storing the result ({type(error).__name__})"
@@ -100,6 +101,38 @@ def analyse_run(run_id: int, context: JobContext) -> str | None:
         log.info("analysis run %s succeeded (attempt %s)", run_id, attempt)
         return "succeeded"
     return None
+
+
+def shutdown_signal(error: BaseException) -> BaseException | None:
+    """The SystemExit or KeyboardInterrupt behind ``error``: the worker process is being
+    stopped (e.g. Celery cancels running tasks when the broker goes away), and a driver
+    error raised while cleaning up after the signal can hide it."""
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, SystemExit | KeyboardInterrupt):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
+def stop_if_shutting_down(error: BaseException, release: Callable[[], object]) -> None:
+    """Re-raise the stop behind ``error`` after one quick try to hand the row back: the job
+    did not fail, it was interrupted, and is redelivered (or swept) to run again."""
+    stop = shutdown_signal(error)
+    if stop is None:
+        return
+    try:
+        release()
+    except Exception:
+        log.warning("could not hand the interrupted job back; the sweeper will requeue it")
+    raise stop from error
+
+
+def _release_once(run_id: int, attempt: int, context: JobContext) -> None:
+    with context.sessions() as session:
+        runs.release_run(session, run_id, attempt)
 
 
 def _write(context: JobContext, what: str, write: Callable[..., bool], *args: object) -> bool:

@@ -26,7 +26,12 @@ from app.simulations.reproduction import NotReproducedError, check_reproduced, r
 from estimator.errors import EstimatorError
 from simulator.errors import SimulatorError
 from simulator.version import __version__
-from worker.jobs import INFRASTRUCTURE_ERRORS, JobContext, progress_writer
+from worker.jobs import (
+    INFRASTRUCTURE_ERRORS,
+    JobContext,
+    progress_writer,
+    stop_if_shutting_down,
+)
 from worker.jobs import with_database_retries as retried
 
 log = logging.getLogger(__name__)
@@ -54,6 +59,7 @@ def simulate_run(simulation_id: int, context: JobContext) -> str | None:
         _release(simulation_id, attempt, context)
         raise
     except Exception as error:
+        stop_if_shutting_down(error, lambda: _release_once(simulation_id, attempt, context))
         # A bug, or a result the database refuses: retrying would fail the same way.
         log.exception("simulation run %s failed unexpectedly", simulation_id)
         message = f"internal error while simulating or storing the result ({type(error).__name__})"
@@ -110,6 +116,11 @@ def _fail(simulation_id: int, attempt: int, context: JobContext, error: str) -> 
         )
 
     return "failed" if _write(context, record, simulation_id) else None
+
+
+def _release_once(simulation_id: int, attempt: int, context: JobContext) -> None:
+    with context.sessions() as session:
+        LIFECYCLE.release(session, simulation_id, attempt)
 
 
 def _release(simulation_id: int, attempt: int, context: JobContext) -> None:
