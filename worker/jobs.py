@@ -23,6 +23,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis import service as runs
 from app.analysis.models import AnalysisRun
+from app.jobs.lifecycle import RunLifecycle
 from app.recordings.models import Recording
 from app.recordings.storage import RawFileStore, StoredFileError
 from app.simulations.reproduction import reanalyse_stored
@@ -73,34 +74,73 @@ def with_database_retries(step: Callable[[], T], delays_s: Sequence[float], what
     return step()
 
 
-def analyse_run(run_id: int, context: JobContext) -> str | None:
-    """Run the estimator for ``run_id``; return the final status, or None if already claimed."""
+@dataclass(frozen=True)
+class JobKind:
+    """What differs between the jobs that run claimed rows (analyses, simulations)."""
+
+    noun: str  # "analysis run", in log lines and messages
+    activity: str  # "analysing", in the message of an unexpected failure
+    lifecycle: RunLifecycle
+    compute: Callable[[int, JobContext, Callable[[float], None]], dict]
+    record_success: Callable[[Session, int, int, dict], bool]
+    final_errors: tuple[type[BaseException], ...]  # the input's fault: the row fails for good
+    too_long: str  # the message when the soft time limit is reached
+    version: dict[str, str]  # the code version stored with a failure
+
+
+def run_claimed(kind: JobKind, row_id: int, context: JobContext) -> str | None:
+    """Claim the row, compute and store its result; the final status, or None when the row
+    was not queued (a second delivery) or its result could not be stored as this attempt."""
     with context.sessions() as session:
-        attempt = runs.claim_run(session, run_id)
+        attempt = kind.lifecycle.claim(session, row_id)
     if attempt is None:
-        log.info("analysis run %s is not queued; nothing to do", run_id)
+        log.info("%s %s is not queued; nothing to do", kind.noun, row_id)
         return None
+    label = f"{kind.noun} {row_id}"
+
+    def progress(session: Session, fraction: float) -> object:
+        return kind.lifecycle.progress(session, row_id, attempt, fraction)
+
+    def fail(error: str) -> str | None:
+        def record(session: Session) -> bool:
+            return kind.lifecycle.fail(session, row_id, attempt, error, **kind.version)
+
+        return "failed" if _write(context, f"recording the failure of {label}", record) else None
+
+    def release_once() -> None:
+        with context.sessions() as session:
+            kind.lifecycle.release(session, row_id, attempt)
+
     try:
-        result = estimate_run(run_id, context, progress=_progress_writer(run_id, attempt, context))
-        what = f"storing the result of run {run_id}"
-        stored = _write(context, what, runs.record_success, run_id, attempt, result)
-    except (EstimatorError, StoredFileError) as error:
-        return _fail(run_id, attempt, context, str(error))
+        result = kind.compute(row_id, context, progress_writer(context, progress, label))
+        what = f"storing the result of {label}"
+        stored = _write(context, what, kind.record_success, row_id, attempt, result)
+    except kind.final_errors as error:
+        return fail(str(error))
     except SoftTimeLimitExceeded:
-        return _fail(run_id, attempt, context, "the analysis took longer than its time limit")
+        return fail(kind.too_long)
     except INFRASTRUCTURE_ERRORS:
-        _release(run_id, attempt, context)
+        try:
+            _write(context, f"releasing {label}", kind.lifecycle.release, row_id, attempt)
+        except INFRASTRUCTURE_ERRORS:
+            log.warning("could not release %s; the sweeper will requeue it", label)
         raise
     except Exception as error:
-        stop_if_shutting_down(error, lambda: _release_once(run_id, attempt, context))
+        stop_if_shutting_down(error, release_once)
         # A bug, or a result the database refuses: retrying would fail the same way.
-        log.exception("analysis run %s failed unexpectedly", run_id)
-        message = f"internal error while analysing or storing the result ({type(error).__name__})"
-        return _fail(run_id, attempt, context, message)
+        log.exception("%s failed unexpectedly", label)
+        return fail(
+            f"internal error while {kind.activity} or storing the result ({type(error).__name__})"
+        )
     if stored:
-        log.info("analysis run %s succeeded (attempt %s)", run_id, attempt)
+        log.info("%s succeeded (attempt %s)", label, attempt)
         return "succeeded"
     return None
+
+
+def analyse_run(run_id: int, context: JobContext) -> str | None:
+    """Run the estimator for ``run_id``; return the final status, or None if already claimed."""
+    return run_claimed(ANALYSIS_JOB, run_id, context)
 
 
 def shutdown_signal(error: BaseException) -> BaseException | None:
@@ -128,11 +168,6 @@ def stop_if_shutting_down(error: BaseException, release: Callable[[], object]) -
     except Exception:
         log.warning("could not hand the interrupted job back; the sweeper will requeue it")
     raise stop from error
-
-
-def _release_once(run_id: int, attempt: int, context: JobContext) -> None:
-    with context.sessions() as session:
-        runs.release_run(session, run_id, attempt)
 
 
 def _write(context: JobContext, what: str, write: Callable[..., bool], *args: object) -> bool:
@@ -188,25 +223,13 @@ def progress_writer(
     return write
 
 
-def _progress_writer(run_id: int, attempt: int, context: JobContext) -> Callable[[float], None]:
-    return progress_writer(
-        context,
-        lambda session, fraction: runs.record_progress(session, run_id, attempt, fraction),
-        f"run {run_id}",
-    )
-
-
-def _fail(run_id: int, attempt: int, context: JobContext, error: str) -> str | None:
-    def record(session: Session) -> bool:
-        return runs.record_failure(session, run_id, attempt, error, estimator_version=__version__)
-
-    stored = _write(context, f"recording the failure of run {run_id}", record)
-    return "failed" if stored else None
-
-
-def _release(run_id: int, attempt: int, context: JobContext) -> None:
-    """Hand the run back for a retry; if even that fails, the sweeper will do it."""
-    try:
-        _write(context, f"releasing run {run_id}", runs.release_run, run_id, attempt)
-    except INFRASTRUCTURE_ERRORS:
-        log.warning("could not release analysis run %s; the sweeper will requeue it", run_id)
+ANALYSIS_JOB = JobKind(
+    noun="analysis run",
+    activity="analysing",
+    lifecycle=runs.LIFECYCLE,
+    compute=estimate_run,
+    record_success=runs.record_success,
+    final_errors=(EstimatorError, StoredFileError),
+    too_long="the analysis took longer than its time limit",
+    version={"estimator_version": __version__},
+)
