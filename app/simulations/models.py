@@ -7,15 +7,14 @@ repeat its numbers so that trends and exports query them without parsing JSON.
 
 from __future__ import annotations
 
-from datetime import datetime
 from enum import StrEnum
 from typing import Any
 
-from sqlalchemy import CheckConstraint, Float, ForeignKey, Index, Integer, String, Text
+from sqlalchemy import CheckConstraint, Float, ForeignKey, Index, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
-from app.analysis.models import JsonDocument, RunStatus
-from app.core.db import Base, utcnow
+from app.analysis.models import JobRowColumns, JsonDocument, job_row_constraints
+from app.core.db import Base
 
 
 class SimulationKind(StrEnum):
@@ -23,14 +22,11 @@ class SimulationKind(StrEnum):
     CALIBRATION = "calibration"  # M and μ calibrated, then the check of the calibrated values
 
 
-class SimulationRun(Base):
+class SimulationRun(JobRowColumns, Base):
     __tablename__ = "simulation_run"
     __table_args__ = (
-        CheckConstraint(
-            "status IN ('queued', 'running', 'succeeded', 'failed')", name="status_known"
-        ),
+        *job_row_constraints(),
         CheckConstraint("kind IN ('check', 'calibration')", name="kind_known"),
-        CheckConstraint("progress >= 0 AND progress <= 1", name="progress_fraction"),
         Index("ix_simulation_run_analysis_run_id_id", "analysis_run_id", "id"),
         Index("ix_simulation_run_status", "status"),
     )
@@ -40,10 +36,6 @@ class SimulationRun(Base):
         ForeignKey("analysis_run.id", ondelete="CASCADE"), nullable=False
     )
     kind: Mapped[str] = mapped_column(String(16), nullable=False)
-    status: Mapped[str] = mapped_column(String(16), nullable=False, default=RunStatus.QUEUED)
-    attempts: Mapped[int] = mapped_column(Integer, nullable=False, default=0)
-    progress: Mapped[float] = mapped_column(Float, nullable=False, default=0.0)
-    error: Mapped[str | None] = mapped_column(Text)
     parameters: Mapped[dict[str, Any]] = mapped_column(JsonDocument, nullable=False)
     result: Mapped[dict[str, Any] | None] = mapped_column(JsonDocument)
     simulator_version: Mapped[str | None] = mapped_column(String(32))
@@ -58,11 +50,3 @@ class SimulationRun(Base):
     k_calibrated_ci95_high_m2: Mapped[float | None] = mapped_column(Float)
     m_calibrated: Mapped[float | None] = mapped_column(Float)
     k_status: Mapped[str | None] = mapped_column(String(32))
-
-    requested_by_id: Mapped[int | None] = mapped_column(
-        ForeignKey("user_account.id", ondelete="SET NULL")
-    )
-    created_at: Mapped[datetime] = mapped_column(nullable=False, default=utcnow)
-    dispatched_at: Mapped[datetime | None]
-    started_at: Mapped[datetime | None]
-    finished_at: Mapped[datetime | None]
