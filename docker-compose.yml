@@ -53,7 +53,7 @@ services:
   api:
     build: .
     image: chamberlab:latest
-    command: ["chamberlab", "serve", "--host", "0.0.0.0", "--port", "8000"]
+    command: ["chamberlab", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
     environment: *chamberlab-env
     ports:
       - "8000:8000"

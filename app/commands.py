@@ -8,6 +8,7 @@ release, then ``serve`` and one or more ``worker`` processes.
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from app.core.errors import ConfigurationError
@@ -16,6 +17,9 @@ USER_ERRORS: tuple[type[Exception], ...] = (ConfigurationError,)
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8000
+# Background work below interactive work; the analyses have a minute, a page a fraction of a
+# second.
+WORKER_NICENESS = 10
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,6 +31,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     serve.add_argument("--host", default=DEFAULT_HOST)
     serve.add_argument("--port", type=int, default=DEFAULT_PORT)
+    serve.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="server processes (default 1); more than one needs CHAMBERLAB_REDIS_URL, "
+        "since without a broker the analyses run inside the one server process",
+    )
     serve.set_defaults(handler=serve_command)
 
     migrate = subparsers.add_parser(
@@ -53,6 +64,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not run the sweeper schedule in this worker (run it in exactly one)",
     )
+    worker.add_argument(
+        "--niceness",
+        type=int,
+        default=WORKER_NICENESS,
+        help=f"how much lower than the web server its processes run (default "
+        f"{WORKER_NICENESS}; 0: the same): on a shared machine, analyses and simulations "
+        "yield the processor to the pages being served",
+    )
     worker.add_argument("--loglevel", default="INFO")
     worker.set_defaults(handler=worker_command)
 
@@ -75,16 +94,34 @@ def serve_command(args: argparse.Namespace) -> int:
     from app.core.migrate import prepare_database
     from app.demo.seed import print_demo_credentials, seed_demo_clinic
     from app.jobs.dispatcher import app_dispatcher
-    from app.main import create_app
+    from app.main import SERVER_FACTORY, server_app
 
     settings = get_settings()
+    if args.workers < 1:
+        raise ConfigurationError("--workers must be at least 1")
+    if args.workers > 1 and settings.redis_url is None:
+        raise ConfigurationError(
+            "--workers above 1 needs CHAMBERLAB_REDIS_URL: without a broker the analyses run "
+            "inside the one server process"
+        )
     prepare_database(settings)
-    app = create_app(settings)
+    print(f"chamberlab serving on http://{args.host}:{args.port}  (API docs: /api/v1/docs)")
+    if args.workers > 1:
+        # Each process builds its own app from the environment's settings.
+        uvicorn.run(
+            SERVER_FACTORY,
+            factory=True,
+            host=args.host,
+            port=args.port,
+            workers=args.workers,
+            log_level="info",
+        )
+        return 0
+    app = server_app(settings)
     dispatcher = app_dispatcher(app)
     if settings.seeds_demo_clinic:
         dispatcher.dispatch(seed_demo_clinic(settings))
         print_demo_credentials()
-    print(f"chamberlab serving on http://{args.host}:{args.port}  (API docs: /api/v1/docs)")
     try:
         uvicorn.run(app, host=args.host, port=args.port, log_level="info")
     finally:
@@ -101,6 +138,8 @@ def worker_command(args: argparse.Namespace) -> int:
     from worker.tasks import app as celery  # refuses to build without CHAMBERLAB_REDIS_URL
 
     prepare_database(settings)
+    if args.niceness:
+        os.nice(args.niceness)  # inherited by the pool's processes
 
     queues = QueueSettings()
     queue = queues.simulation_queue if args.queue == "simulation" else queues.analysis_queue

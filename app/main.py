@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 
 from fastapi import FastAPI, Request
@@ -9,6 +10,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from sqlalchemy.exc import IntegrityError, InterfaceError, OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException
 
 from app.analysis.api import router as analysis_router
@@ -20,13 +22,15 @@ from app.core.schemas import ErrorBody
 from app.exports.api import router as exports_router
 from app.patients.api import router as patients_router
 from app.recordings.api import router as recordings_router
+from app.recordings.file_check import FILE_CHECKER
 from app.recordings.service import DuplicateRecordingError
+from app.recordings.upload_slots import UploadSlots
 from app.simulations.api import router as simulations_router
 from app.trends.api import router as trends_router
 from app.users.api import router as users_router
 from app.visits.api import router as visits_router
 from app.web.errors import error_page, is_page_request
-from app.web.headers import security_headers
+from app.web.headers import SecurityHeaders
 from app.web.routes import PAGE_ROUTERS
 from app.web.static import mount_static
 from estimator import __version__
@@ -116,7 +120,18 @@ async def integrity_error(request: Request, error: Exception) -> Response:
 
 
 DATABASE_UNAVAILABLE = "the database cannot be reached just now; please try again in a moment"
+SERVER_BUSY = "chamberlab is too busy to answer just now; please try again in a moment"
 RETRY_AFTER_S = "5"
+
+
+def unavailable(request: Request, code: str, message: str) -> Response:
+    """503 with Retry-After: the request could not be served now, and may be sent again."""
+    headers = {"Retry-After": RETRY_AFTER_S}
+    if is_page_request(request):
+        page = error_page(request, 503, message)
+        page.headers.update(headers)
+        return page
+    return JSONResponse(error_body(code, message), status_code=503, headers=headers)
 
 
 async def database_unavailable(request: Request, error: Exception) -> Response:
@@ -124,14 +139,13 @@ async def database_unavailable(request: Request, error: Exception) -> Response:
     # The driver's message only: the statement's parameters may hold patient data.
     reason = (str(getattr(error, "orig", error)).splitlines() or ["no message"])[0]
     logger.warning("database unavailable on %s %s: %s", request.method, request.url.path, reason)
-    headers = {"Retry-After": RETRY_AFTER_S}
-    if is_page_request(request):
-        page = error_page(request, 503, DATABASE_UNAVAILABLE)
-        page.headers.update(headers)
-        return page
-    return JSONResponse(
-        error_body("database_unavailable", DATABASE_UNAVAILABLE), status_code=503, headers=headers
-    )
+    return unavailable(request, "database_unavailable", DATABASE_UNAVAILABLE)
+
+
+async def server_busy(request: Request, error: Exception) -> Response:
+    # Every pooled connection stayed in use for the pool's whole timeout.
+    logger.warning("no database connection free on %s %s", request.method, request.url.path)
+    return unavailable(request, "server_busy", SERVER_BUSY)
 
 
 async def duplicate_recording(request: Request, error: Exception) -> Response:
@@ -163,12 +177,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     app.state.settings = settings or get_settings()
+    app.state.upload_slots = UploadSlots(app.state.settings.upload_concurrency)
     for router in ROUTERS:
         app.include_router(router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     for router in PAGE_ROUTERS:
         app.include_router(router)
     mount_static(app)
-    app.middleware("http")(security_headers)
+    app.add_middleware(SecurityHeaders)
     app.add_exception_handler(DomainError, domain_error)
     app.add_exception_handler(HTTPException, http_error)
     app.add_exception_handler(RequestValidationError, invalid_request)
@@ -176,5 +191,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_exception_handler(IntegrityError, integrity_error)
     app.add_exception_handler(OperationalError, database_unavailable)
     app.add_exception_handler(InterfaceError, database_unavailable)
+    app.add_exception_handler(PoolTimeout, server_busy)
     app.add_exception_handler(Exception, unexpected_error)
+    return app
+
+
+SERVER_FACTORY = "app.main:server_app"
+
+
+def server_app(settings: Settings | None = None) -> FastAPI:
+    """The app as a server process runs it (``uvicorn --factory app.main:server_app``).
+
+    Everything built until now (modules, the app, its routes) lives as long as the
+    process: frozen, the garbage collector stops scanning it. Unfrozen, a full
+    collection walks a quarter of a million objects, about 0.1 s in which the
+    process serves nobody, every few seconds under load.
+    """
+    app = create_app(settings)
+    FILE_CHECKER.start()
+    gc.collect()
+    gc.freeze()
     return app

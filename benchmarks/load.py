@@ -7,9 +7,9 @@ On loopback only, a scratch PostgreSQL database is migrated and seeded
 (benchmarks/seed_service.py: 1,000 patients, 10,000 visits, 20,000 runs), then
 started as production starts it, outside the embedded mode:
 
-* ``uvicorn --factory app.main:create_app --workers 2`` (``chamberlab serve``
-  has no worker option), ``CHAMBERLAB_ENV=development``, so that uploads go to
-  Celery through Redis (a private db number, a queue prefix of this run only);
+* ``chamberlab serve --workers 2`` (uvicorn with two worker processes, access
+  log on), ``CHAMBERLAB_ENV=development``, so that uploads go to Celery through
+  Redis (a private db number, a queue prefix of this run only);
 * two ``chamberlab worker --concurrency 1`` processes (the sweeper in one).
 
 Then, at once: every clinician uploads a 15-minute 100 Hz recording to a
@@ -235,39 +235,59 @@ def stop_group(process: subprocess.Popen[bytes]) -> None:
         process.wait()
 
 
-def group_cpu_s(pgid: int) -> float:
-    """CPU seconds used so far by the live processes of a process group (from /proc)."""
+def processes_cpu_s(belongs: Callable[[str, list[str]], bool]) -> float:
+    """CPU seconds used so far by the live processes ``belongs(name, stat fields)`` picks."""
     total_ticks = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except (OSError, IndexError):
+            head, tail = stat.read_text().rsplit(")", 1)
+        except (OSError, ValueError):
             continue  # the process ended meanwhile
-        if int(fields[2]) == pgid:
+        fields = tail.split()
+        if belongs(head.split("(", 1)[-1], fields):
             total_ticks += int(fields[11]) + int(fields[12])
     return total_ticks / os.sysconf("SC_CLK_TCK")
 
 
+def group_cpu_s(pgid: int) -> float:
+    """CPU seconds used so far by the live processes of a process group."""
+    return processes_cpu_s(lambda _name, fields: int(fields[2]) == pgid)
+
+
+def idle_cpu_s() -> float:
+    """Seconds all cores have been idle (or waiting for the disk) since boot."""
+    fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+    return (int(fields[4]) + int(fields[5])) / os.sysconf("SC_CLK_TCK")
+
+
 @dataclass(frozen=True)
 class CpuMeter:
-    """CPU used by the server, the workers and this load generator between two instants."""
+    """CPU used by the server, the workers, this load generator and PostgreSQL, and the
+    machine's idle time, between two instants."""
 
     server_pgid: int
     worker_pgids: list[int]
 
-    def read(self) -> tuple[float, float, float]:
+    def read(self) -> tuple[float, float, float, float, float]:
         workers = sum(group_cpu_s(pgid) for pgid in self.worker_pgids)
-        return group_cpu_s(self.server_pgid), workers, time.process_time()
+        postgres = processes_cpu_s(lambda name, _fields: name == "postgres")
+        return (
+            group_cpu_s(self.server_pgid),
+            workers,
+            time.process_time(),
+            postgres,
+            idle_cpu_s(),
+        )
 
 
 @contextmanager
 def served(env: dict[str, str], log_path: Path) -> Iterator[tuple[str, int]]:
-    """uvicorn with several worker processes on a loopback port; yields its URL and group."""
+    """``chamberlab serve --workers`` (uvicorn with several worker processes) on a loopback
+    port, as production runs it; yields its URL and process group."""
     port = free_port()
     command = [
-        sys.executable, "-m", "uvicorn", "--factory", "app.main:create_app",
+        sys.executable, "-m", "app.cli", "serve",
         "--host", "127.0.0.1", "--port", str(port), "--workers", str(SERVER_WORKERS),
-        "--log-level", "info", "--no-access-log",
     ]  # fmt: skip
     with log_path.open("ab") as log:
         process = subprocess.Popen(
@@ -391,14 +411,15 @@ def check_ledger(database_url: str, run_ids: list[int], uploader_ids: list[int])
     )
 
 
-def print_cpu(cpu: list[float], seconds: float) -> None:
-    server, workers, generator = cpu
+def print_cpu(cpu: list[float], seconds: float, phase: str = "") -> None:
+    server, workers, generator, postgres, idle = cpu
     available = seconds * (os.cpu_count() or 1)
+    other = available - server - workers - generator - postgres - idle
     print()
-    print(f"CPU over the {seconds:.1f} s: server {server:.1f} s, workers {workers:.1f} s, "
-          f"load generator {generator:.1f} s, of {available:.1f} core-seconds "
-          f"({100 * (server + workers + generator) / available:.0f} %; the rest went to "
-          "PostgreSQL, Redis and anything else on the machine)")  # fmt: skip
+    print(f"CPU over the {seconds:.1f} s{' ' + phase if phase else ''}, of {available:.1f} "
+          f"core-seconds: server {server:.1f} s, workers {workers:.1f} s, load generator "
+          f"{generator:.1f} s, PostgreSQL {postgres:.1f} s, anything else {max(other, 0):.1f} s "
+          f"(Redis, the kernel), idle {idle:.1f} s")  # fmt: skip
 
 
 def verdict(name: str, met: bool, detail: str) -> bool:
@@ -462,6 +483,19 @@ def report(
     print(
         f"verdict: {'all targets met' if not missed else f'{missed} of {len(met)} targets missed'}"
     )
+
+
+def print_log_problems(log_dir: Path, limit: int = 40) -> None:
+    """The server's and workers' warnings and errors, before their scratch directory goes."""
+    for log in sorted(log_dir.glob("*.log")):
+        lines = [
+            line
+            for line in log.read_text(errors="replace").splitlines()
+            if any(word in line for word in ("ERROR", "WARNING", "Traceback", "Error:", "Child"))
+        ]
+        if lines:
+            print(f"--- {log.name}: {len(lines)} warning or error lines, the last {limit}:")
+            print("\n".join(lines[-limit:]))
 
 
 def service_env(database_url: str, data_dir: str, prefix: str) -> dict[str, str]:
@@ -547,6 +581,9 @@ def run(database_url: str, args: argparse.Namespace) -> None:
             for thread in uploaders:
                 thread.join()
             upload_seconds = time.perf_counter() - began
+            cpu_uploading = [
+                after - before for after, before in zip(meter.read(), cpu_before, strict=True)
+            ]
             uploads_done.set()
             for thread in browsing:
                 thread.join()
@@ -558,7 +595,10 @@ def run(database_url: str, args: argparse.Namespace) -> None:
             database_url, [o.run_id for o in outcomes], [user.id for user in clinicians]
         )
         print_cpu(cpu, seconds)
+        print_cpu(cpu_uploading, upload_seconds, "while uploading")
         report(tally, seconds, outcomes, ledger, upload_seconds, began + upload_seconds)
+        if tally.errors:
+            print_log_problems(logs)
 
 
 def main() -> None:

@@ -8,11 +8,11 @@ from decimal import Decimal
 from enum import Enum
 from typing import Any
 
-from sqlalchemy import Select, func, select
+from sqlalchemy import Select, func, insert, select
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
-from app.core.db import count_rows
+from app.core.db import count_rows, utcnow
 from app.core.schemas import MAX_ID
 from app.patients.models import Patient
 from app.users.models import User
@@ -58,6 +58,33 @@ def record_event(
     )
     session.add(event)
     return event
+
+
+def record_views(
+    session: Session,
+    *,
+    actor: User,
+    entity_type: str,
+    shown: Iterable[tuple[int, int | None]],
+    detail: str | None = None,
+) -> None:
+    """One "view" row per (entity id, patient id) shown, in one statement of the caller's
+    transaction: a list page's fifty rows through the unit of work cost more than the page."""
+    occurred_at = utcnow()
+    rows = [
+        {
+            "occurred_at": occurred_at,
+            "actor_id": actor.id,
+            "action": "view",
+            "entity_type": entity_type,
+            "entity_id": str(entity_id),
+            "patient_id": patient_id,
+            "detail": detail,
+        }
+        for entity_id, patient_id in shown
+    ]
+    if rows:
+        session.execute(insert(AuditEvent), rows)
 
 
 def changes(before: Mapping[str, Any], after: Mapping[str, Any]) -> tuple[dict, dict]:

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
-from app.audit.service import changes, record_event
+from app.audit.service import changes, record_event, record_views
 from app.users.models import User
 
 RecordT = TypeVar("RecordT")
@@ -56,6 +56,13 @@ class Trail:
         self, session: Session, actor: User, record: Any, *, detail: str | None = None
     ) -> AuditEvent:
         return self._record(session, actor, "view", record, detail=detail)
+
+    def viewed_all(
+        self, session: Session, actor: User, records: Iterable[Any], *, detail: str | None = None
+    ) -> None:
+        """A "view" row for each of ``records`` (the rows of a list), inserted together."""
+        shown = [(record.id, self.patient_of(record)) for record in records]
+        record_views(session, actor=actor, entity_type=self.entity_type, shown=shown, detail=detail)
 
     def view(self, session: Session, actor: User, record: RecordT) -> RecordT:
         """``record``, once its view is audited and committed."""

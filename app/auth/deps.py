@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -57,7 +57,8 @@ def current_session(
     return resolve_session(session=session, token=token, settings=settings)
 
 
-def current_user(row: Annotated[UserSession, Depends(current_session)]) -> User:
+async def current_user(row: Annotated[UserSession, Depends(current_session)]) -> User:
+    # Loaded with the session row (see resolve_session): no I/O here.
     return row.user
 
 
@@ -78,12 +79,15 @@ def get_readable(
     return get_or_404(session, model, entity_id, label)
 
 
-def require_roles(*roles: Role) -> Callable[[User], User]:
-    """A dependency admitting users that hold at least one of ``roles`` (403 otherwise)."""
+def require_roles(*roles: Role) -> Callable[[User], Awaitable[User]]:
+    """A dependency admitting users that hold at least one of ``roles`` (403 otherwise).
+
+    Checks that do no I/O are ``async``: FastAPI runs a plain function in its thread pool.
+    """
     allowed = frozenset(roles)
     names = " or ".join(sorted(allowed))
 
-    def check(user: CurrentUser) -> User:
+    async def check(user: CurrentUser) -> User:
         if not user.roles & allowed:
             raise PermissionDeniedError(f"this needs the {names} role")
         return user

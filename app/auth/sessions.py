@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 
 from sqlalchemy import select, update
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, joinedload
 
 from app.auth.models import UserSession
 from app.core.config import Settings
@@ -47,7 +47,16 @@ def idle_expiry(row: UserSession, settings: Settings) -> datetime:
 def resolve_session(*, session: Session, token: str, settings: Settings) -> UserSession:
     """The live session behind ``token``, or AuthenticationError when it is unknown or over."""
     digest = token_digest(token, settings.secret_key.get_secret_value())
-    row = session.scalars(select(UserSession).where(UserSession.token_hash == digest)).one_or_none()
+    # The user and its roles in the same query: every request asks for them.
+    row = (
+        session.scalars(
+            select(UserSession)
+            .where(UserSession.token_hash == digest)
+            .options(joinedload(UserSession.user).joinedload(User.role_rows))
+        )
+        .unique()
+        .one_or_none()
+    )
     now = utcnow()
     if row is None or row.revoked_at is not None:
         raise AuthenticationError("not logged in or the session was ended")

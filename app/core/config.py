@@ -10,7 +10,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import SecretStr, ValidationError, model_validator
+from pydantic import Field, SecretStr, ValidationError, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from app.core.errors import ConfigurationError
@@ -33,6 +33,8 @@ class Settings(BaseSettings):
     login_max_failures: int = 5
     login_lockout_minutes: int = 5
     upload_max_bytes: int = 50 * 1024 * 1024
+    # Uploads one server process reads at once; more wait their turn (see upload_slots.py).
+    upload_concurrency: int = Field(default=2, ge=1)
     job_time_limit_s: int = 600
     sweeper_interval_s: int = 30
     seed_demo: bool = True

@@ -2,12 +2,28 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from datetime import UTC, datetime
 from typing import Annotated, Any, ClassVar, TypeVar
 
 from fastapi import Depends, Request
-from sqlalchemy import DateTime, Engine, MetaData, Select, create_engine, event, func, select
+from sqlalchemy import (
+    ColumnElement,
+    DateTime,
+    Engine,
+    Integer,
+    MetaData,
+    Select,
+    Text,
+    any_,
+    cast,
+    create_engine,
+    event,
+    func,
+    literal,
+    select,
+)
+from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 from sqlalchemy.types import TypeDecorator
 
@@ -52,7 +68,9 @@ class UtcDateTime(TypeDecorator[datetime]):
     def process_result_value(self, value: datetime | None, dialect: Any) -> datetime | None:
         if value is None:
             return None
-        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+        if value.tzinfo is None:
+            return value.replace(tzinfo=UTC)
+        return value if value.tzinfo is UTC else value.astimezone(UTC)
 
 
 class Base(DeclarativeBase):
@@ -80,8 +98,13 @@ def _new_engine(url: str) -> Engine:
         event.listen(engine, "connect", _enable_sqlite_foreign_keys)
         return engine
     # pre-ping: after a database restart the pool replaces its dead connections by itself.
+    # Sessions in UTC: every stored moment is read back as UTC anyway (UtcDateTime), and
+    # the driver converts into a named server zone ("Etc/UTC", "Europe/Berlin") through
+    # zoneinfo, row by row.
     return create_engine(
-        url, pool_pre_ping=True, connect_args={"connect_timeout": CONNECT_TIMEOUT_S}
+        url,
+        pool_pre_ping=True,
+        connect_args={"connect_timeout": CONNECT_TIMEOUT_S, "options": "-c TimeZone=UTC"},
     )
 
 
@@ -130,3 +153,16 @@ def get_or_404(session: Session, model: type[ModelT], entity_id: int, label: str
 def count_rows(session: Session, query: Select[Any]) -> int:
     """How many rows ``query`` matches, ignoring any limit and offset it will be given."""
     return session.scalar(select(func.count()).select_from(query.subquery())) or 0
+
+
+def among_ids(session: Session, column: Any, ids: Collection[int]) -> ColumnElement[bool]:
+    """``column IN ids``; on PostgreSQL as ``= ANY('{1,2,…}'::integer[])``, one parameter.
+
+    A placeholder per id is rendered by SQLAlchemy and parsed by the driver anew on
+    every call, and the driver's list adapter checks each element in Python: for the
+    few hundred ids of a list page either costs more than the query itself.
+    """
+    if session.get_bind().dialect.name == "postgresql":
+        array = "{" + ",".join(str(int(value)) for value in ids) + "}"
+        return column == any_(cast(literal(array, Text), ARRAY(Integer)))
+    return column.in_(ids)

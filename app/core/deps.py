@@ -9,8 +9,8 @@ from fastapi import Depends, Request
 from app.core.config import Settings
 
 
-def request_settings(request: Request) -> Settings:
-    """The settings the running app was created with."""
+async def request_settings(request: Request) -> Settings:
+    """The settings the running app was created with (async: no I/O, no thread needed)."""
     return request.app.state.settings
 
 

@@ -120,8 +120,7 @@ def list_patients(
     total = count_rows(session, query)
     page = query.order_by(Patient.study_code).limit(limit).offset(offset)
     patients = list(session.scalars(page))
-    for patient in patients:
-        TRAIL.viewed(session, user, patient, detail="list")
+    TRAIL.viewed_all(session, user, patients, detail="list")
     session.commit()
     return patients, total
 

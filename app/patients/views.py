@@ -20,13 +20,13 @@ from app.core.schemas import EntityId, text
 from app.patients import service
 from app.patients.forms import PATIENT_FIELDS, patient_values
 from app.patients.models import AffectedSide, IslStage, Patient, Sex
+from app.patients.overview import patient_overview
 from app.patients.schemas import PatientCreate, PatientUpdate
 from app.trends.charts import MU, K, has_measurements, treatment_lines, trend_figure
-from app.trends.service import CourseSummary, course_summaries, patient_trend
+from app.trends.service import CourseSummary, course_summaries
 from app.trends.summary import k_change_of, limb_courses, mu_change_of
 from app.users.models import User
 from app.visits.schemas import Treatment
-from app.visits.service import list_visits, recordings_of_visits
 from app.web.charts import figure_json
 from app.web.forms import FORM_LEVEL, blank_to_none, field_errors, given, posted_form
 from app.web.templates import render
@@ -153,19 +153,15 @@ def create_patient(
 def patient_page(
     request: Request, patient_id: EntityId, session: SessionDep, user: StaffUser
 ) -> HTMLResponse:
-    patient = service.view_patient(session=session, patient_id=patient_id, user=user)
-    visits, visit_total = list_visits(
-        session=session, patient_id=patient.id, user=user, limit=TIMELINE_LIMIT, offset=0
+    overview = patient_overview(
+        session=session, patient_id=patient_id, user=user, visit_limit=TIMELINE_LIMIT
     )
-    context: dict = {"recordings": {}, "trend": None, "courses": [], "figures": {}}
-    if user.is_clinical:
-        states = recordings_of_visits(
-            session=session, patient_id=patient.id, visit_ids=[v.id for v in visits], user=user
-        )
-        for state in states:
-            context["recordings"].setdefault(state.visit_id, []).append(state)
-        trend = patient_trend(session=session, patient_id=patient.id, user=user)
-        context["trend"] = trend
+    patient, visits = overview.patient, overview.visits
+    context: dict = {"recordings": {}, "trend": overview.trend, "courses": [], "figures": {}}
+    for state in overview.recordings:
+        context["recordings"].setdefault(state.visit_id, []).append(state)
+    trend = overview.trend
+    if trend is not None:
         context["courses"] = limb_courses(trend)
         if has_measurements(trend):
             context["figures"] = {
@@ -184,7 +180,7 @@ def patient_page(
             v.id: treatment_lines(Treatment.model_validate(v, from_attributes=True), quote=str)
             for v in visits
         },
-        visit_total=visit_total,
+        visit_total=overview.visit_total,
         timeline_limit=TIMELINE_LIMIT,
         **context,
     )

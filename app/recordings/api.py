@@ -23,6 +23,7 @@ from app.recordings.schemas import (
 )
 from app.recordings.storage import RawFileStore
 from app.recordings.upload_limit import SizeLimitedRoute
+from app.recordings.upload_slots import UploadSlot
 
 # Every route here is size-limited; only the upload carries a body of any size.
 router = APIRouter(tags=["recordings"], route_class=SizeLimitedRoute)
@@ -44,6 +45,7 @@ FormMm = Annotated[float | None, Form(description="millimetres")]
 )
 def upload_recording(
     visit_id: EntityId,
+    _slot: UploadSlot,
     user: ClinicianUser,
     session: SessionDep,
     settings: SettingsDep,

@@ -18,6 +18,7 @@ from app.audit.trail import Trail
 from app.core.errors import ConflictError, NotFoundError, UnprocessableError
 from app.core.schemas import refuse_clearing
 from app.core.validation import validation_problems
+from app.recordings.file_check import FILE_CHECKER, FileSummary
 from app.recordings.models import Limb, Recording
 from app.recordings.removal import delete_with_raw_files
 from app.recordings.schemas import ReanalyseRequest, RecordingUpdate
@@ -26,8 +27,6 @@ from app.users.models import User
 from app.visits.models import Visit
 from app.visits.service import get_visit
 from estimator.errors import EstimatorError
-from estimator.io import ColumnMapping, read_recording
-from estimator.recording import Recording as ParsedRecording
 
 T = TypeVar("T")
 
@@ -103,20 +102,18 @@ def upload_parameters(*, pressures: str | None, **values: Any) -> AnalysisParame
     return checked(lambda: AnalysisParameters(pressures_mmhg=parse_pressures(pressures), **fields))
 
 
-def parse_upload(upload: Upload) -> ParsedRecording:
-    """Read the file as the job will; a bad file or geometry is refused here with 422."""
-
-    def parse() -> ParsedRecording:
-        upload.parameters.check()
-        mapping = ColumnMapping.parse(upload.column_map) if upload.column_map else None
-        return read_recording(
+def check_upload(upload: Upload) -> FileSummary:
+    """Read the file as the job will (in the helper process); a bad file or geometry is
+    refused here with 422."""
+    checked(upload.parameters.check)
+    return checked(
+        lambda: FILE_CHECKER.check(
             upload.data,
             filename=upload.filename,
-            mapping=mapping,
+            column_map=upload.column_map,
             initial_circumference_mm=upload.parameters.initial_circumference_mm(),
         )
-
-    return checked(parse)
+    )
 
 
 def create_recording(
@@ -124,10 +121,11 @@ def create_recording(
 ) -> tuple[Recording, AnalysisRun]:
     """Store the file and queue its analysis; commits. Nothing is left half-stored on error."""
     visit = get_visit(session=session, visit_id=visit_id, user=actor)
-    parsed = parse_upload(upload)
+    parsed = check_upload(upload)
+    digest = sha256_hex(upload.data)
     if not upload.allow_duplicate:
-        refuse_duplicate(session, visit_id=visit.id, sha256=sha256_hex(upload.data))
-    stored = store.save(upload.data)
+        refuse_duplicate(session, visit_id=visit.id, sha256=digest)
+    stored = store.save(upload.data, sha256=digest)
     try:
         recording = Recording(
             visit_id=visit.id,
@@ -141,7 +139,7 @@ def create_recording(
             samples=parsed.samples,
             duration_s=parsed.duration_s,
             sampling_hz=parsed.sampling_hz,
-            has_pressure=parsed.pressure_pa is not None,
+            has_pressure=parsed.has_pressure,
             warnings=list(parsed.warnings),
             gauge_site_cm=upload.gauge_site_cm,
             **recording_geometry(upload.parameters),

@@ -78,8 +78,9 @@ class RawFileStore:
         # can never point outside the store.
         return self.root / str(uuid.UUID(storage_key))
 
-    def save(self, data: bytes) -> StoredFile:
-        """Write ``data`` durably under a new key and return where it went.
+    def save(self, data: bytes, *, sha256: str | None = None) -> StoredFile:
+        """Write ``data`` durably under a new key and return where it went (``sha256``: the
+        caller's digest of ``data``, when it has one already).
 
         A full or read-only disk raises StoreNotWritableError and leaves nothing behind.
         """
@@ -91,7 +92,8 @@ class RawFileStore:
             if message is None:
                 raise
             raise StoreNotWritableError(message) from error
-        return StoredFile(storage_key=key, sha256=sha256_hex(data), size_bytes=len(data))
+        digest = sha256 or sha256_hex(data)
+        return StoredFile(storage_key=key, sha256=digest, size_bytes=len(data))
 
     def put(self, storage_key: str, data: bytes) -> None:
         """Write ``data`` durably under an existing key (a restore); refuses to overwrite."""

@@ -29,6 +29,7 @@ from app.recordings.preview import PreviewError, preview_recording
 from app.recordings.storage import RawFileStore
 from app.recordings.upload_form import UploadFields, read_parameters, read_upload, typed_values
 from app.recordings.upload_limit import SizeLimitedRoute
+from app.recordings.upload_slots import UploadSlot
 from app.users.models import User
 from app.visits.models import Visit
 from app.visits.service import get_visit, view_visit
@@ -102,7 +103,7 @@ def upload_form(
 
 @router.post("/visits/{visit_id}/upload/preview")
 def preview_upload(
-    visit_id: EntityId, user: ClinicianUser, session: SessionDep, form: FormDep
+    visit_id: EntityId, form: FormDep, _slot: UploadSlot, user: ClinicianUser, session: SessionDep
 ) -> Response:
     """The parsed signal and its cycles as JSON, and the fields' problems; stores nothing."""
     get_visit(session=session, visit_id=visit_id, user=user)
@@ -129,11 +130,12 @@ def preview_upload(
 def upload(
     request: Request,
     visit_id: EntityId,
+    form: FormDep,
+    _slot: UploadSlot,
     user: ClinicianUser,
     session: SessionDep,
     settings: SettingsDep,
     dispatcher: DispatcherDep,
-    form: FormDep,
 ) -> Response:
     """Store the file and queue its analysis (303 to the progress page, or JSON for the
     page's script); a form with problems comes back with them, and nothing is stored."""

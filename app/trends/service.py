@@ -6,12 +6,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
 
-from sqlalchemy import func, select
+from sqlalchemy import Select, bindparam, select
 from sqlalchemy.orm import Session
 
 from app.analysis.headline import headline_fields, interval
 from app.analysis.models import AnalysisRun, RunStatus
 from app.audit.service import record_event
+from app.core.db import among_ids
 from app.core.errors import PermissionDeniedError
 from app.patients.models import AffectedSide, Patient
 from app.patients.service import get_patient
@@ -22,6 +23,7 @@ from app.trends.schemas import CalibratedPoint, LimbPoint, LimbRatio, TrendRead,
 from app.users.models import User
 from app.visits.models import Visit
 from app.visits.schemas import Treatment
+from app.visits.service import visits_of
 
 SECONDS_PER_DAY = 86400.0
 
@@ -64,6 +66,16 @@ def calibrated_point(row) -> CalibratedPoint | None:
     )
 
 
+HEADLINE_COLUMNS = (
+    AnalysisRun.mu_kpa,
+    AnalysisRun.mu_ci95_low_kpa,
+    AnalysisRun.mu_ci95_high_kpa,
+    AnalysisRun.k_m2,
+    AnalysisRun.k_ci95_low_m2,
+    AnalysisRun.k_ci95_high_m2,
+    AnalysisRun.k_status,
+)
+
 CALIBRATION_COLUMNS = (
     SimulationRun.id.label("simulation_run_id"),
     SimulationRun.mu_calibrated_kpa,
@@ -76,34 +88,39 @@ CALIBRATION_COLUMNS = (
 )
 
 
-def patient_measurements(session: Session, patient_id: int) -> list[Measurement]:
-    """Every limb measurement of the patient: per recording its newest succeeded run, and
-    within a visit the newest recording of each limb; each with its run's latest
-    succeeded calibration, if any."""
+def _measurements_of_a_patient() -> Select:
     calibrations = latest_succeeded_calibrations().subquery()
-    rows = session.execute(
+    return (
         select(
             Recording.visit_id,
             Recording.id.label("recording_id"),
             AnalysisRun.id.label("run_id"),
             Recording.limb,
             Recording.affected,
-            AnalysisRun.mu_kpa,
-            AnalysisRun.mu_ci95_low_kpa,
-            AnalysisRun.mu_ci95_high_kpa,
-            AnalysisRun.k_m2,
-            AnalysisRun.k_ci95_low_m2,
-            AnalysisRun.k_ci95_high_m2,
-            AnalysisRun.k_status,
+            *HEADLINE_COLUMNS,
             *CALIBRATION_COLUMNS,
         )
         .join(Visit, Visit.id == Recording.visit_id)
         .join(AnalysisRun, AnalysisRun.recording_id == Recording.id)
         .outerjoin(calibrations, calibrations.c.analysis_run_id == AnalysisRun.id)
         .outerjoin(SimulationRun, SimulationRun.id == calibrations.c.simulation_run_id)
-        .where(Visit.patient_id == patient_id, AnalysisRun.status == RunStatus.SUCCEEDED.value)
+        .where(
+            Visit.patient_id == bindparam("patient_id"),
+            AnalysisRun.status == RunStatus.SUCCEEDED.value,
+        )
         .order_by(Recording.id, AnalysisRun.id)
-    ).all()
+    )
+
+
+# Built once, with the patient as a parameter: building it took a third of the trend's time.
+MEASUREMENTS_OF_A_PATIENT = _measurements_of_a_patient()
+
+
+def patient_measurements(session: Session, patient_id: int) -> list[Measurement]:
+    """Every limb measurement of the patient: per recording its newest succeeded run, and
+    within a visit the newest recording of each limb; each with its run's latest
+    succeeded calibration, if any."""
+    rows = session.execute(MEASUREMENTS_OF_A_PATIENT, {"patient_id": patient_id}).all()
     # Later rows overwrite earlier ones: the newest run, then the newest recording, wins.
     by_visit_limb = {
         (row.visit_id, row.limb): Measurement(
@@ -204,28 +221,33 @@ def build_trend(
     )
 
 
-def patient_trend(*, session: Session, patient_id: int, user: User) -> TrendRead:
-    """The patient's trend; the view is audited."""
-    patient = get_patient(session=session, patient_id=patient_id, user=user)
-    visits = list(
-        session.scalars(
-            select(Visit).where(Visit.patient_id == patient.id).order_by(Visit.visit_at, Visit.id)
-        )
-    )
-    trend = build_trend(
+def trend_of(*, session: Session, patient: Patient, visits: Sequence[Visit]) -> TrendRead:
+    """The trend of ``patient`` over ``visits`` (all of them, in time order); not audited."""
+    return build_trend(
         patient_id=patient.id,
         study_code=patient.study_code,
         visits=visits,
         measurements=patient_measurements(session, patient.id),
     )
+
+
+def audit_trend_view(*, session: Session, user: User, patient_id: int) -> None:
     record_event(
         session,
         actor=user,
         action="view",
         entity_type="trend",
-        entity_id=patient.id,
-        patient_id=patient.id,
+        entity_id=patient_id,
+        patient_id=patient_id,
     )
+
+
+def patient_trend(*, session: Session, patient_id: int, user: User) -> TrendRead:
+    """The patient's trend; the view is audited."""
+    patient = get_patient(session=session, patient_id=patient_id, user=user)
+    visits, _ = visits_of(session=session, patient_id=patient.id)
+    trend = trend_of(session=session, patient=patient, visits=visits)
+    audit_trend_view(session=session, user=user, patient_id=patient.id)
     session.commit()
     return trend
 
@@ -242,23 +264,6 @@ class CourseSummary:
     latest: Measurement | None
 
 
-def _newest_succeeded_runs(patient_ids: list[int]):
-    """Per recording of these patients, the id of its newest succeeded run.
-
-    Grouped over the page's own recordings only: a correlated subquery per row made
-    PostgreSQL hash the whole analysis_run table on every page (LATERAL would do, but
-    SQLite has none).
-    """
-    return (
-        select(AnalysisRun.recording_id, func.max(AnalysisRun.id).label("run_id"))
-        .join(Recording, Recording.id == AnalysisRun.recording_id)
-        .join(Visit, Visit.id == Recording.visit_id)
-        .where(Visit.patient_id.in_(patient_ids), AnalysisRun.status == RunStatus.SUCCEEDED.value)
-        .group_by(AnalysisRun.recording_id)
-        .subquery("newest")
-    )
-
-
 def _summary_limb(side: str, by_limb: dict[str, list[Measurement]]) -> str | None:
     """The named affected side; for both legs, the limb measured most recently."""
     if side in (AffectedSide.LEFT, AffectedSide.RIGHT):
@@ -271,72 +276,76 @@ def _summary_limb(side: str, by_limb: dict[str, list[Measurement]]) -> str | Non
 def course_summaries(
     *, session: Session, patients: Sequence[Patient], user: User
 ) -> dict[int, CourseSummary]:
-    """For a page of patients, in one query: last visit, and the affected limb's course.
+    """For a page of patients: last visit, and the affected limb's baseline and latest.
 
+    Three single-table queries, each narrowed by the ids the one before found (visits
+    of the page's patients, their affected-limb recordings, those recordings'
+    succeeded runs): a join of the three made PostgreSQL's planner scan whole tables.
     Not audited itself: it shows the patients of a list whose view the caller audits.
     """
     if not user.is_clinical:
         raise PermissionDeniedError("measurements are shown to clinicians and therapists only")
     if not patients:
         return {}
-    patient_ids = [patient.id for patient in patients]
-    newest = _newest_succeeded_runs(patient_ids)
-    rows = session.execute(
-        select(
-            Visit.patient_id,
-            Visit.id.label("visit_id"),
-            Visit.visit_at,
-            Visit.visit_utc_offset_min,
-            Recording.id.label("recording_id"),
-            Recording.limb,
-            Recording.affected,
-            AnalysisRun.id.label("run_id"),
-            AnalysisRun.mu_kpa,
-            AnalysisRun.mu_ci95_low_kpa,
-            AnalysisRun.mu_ci95_high_kpa,
-            AnalysisRun.k_m2,
-            AnalysisRun.k_ci95_low_m2,
-            AnalysisRun.k_ci95_high_m2,
-            AnalysisRun.k_status,
-        )
-        .select_from(Visit)
-        .outerjoin(Recording, (Recording.visit_id == Visit.id) & Recording.affected.is_(True))
-        .outerjoin(newest, newest.c.recording_id == Recording.id)
-        .outerjoin(AnalysisRun, AnalysisRun.id == newest.c.run_id)
-        .where(Visit.patient_id.in_(patient_ids))
-        .order_by(Visit.patient_id, Visit.visit_at, Visit.id, Recording.id)
+    visits = session.execute(
+        select(Visit.id, Visit.patient_id, Visit.visit_at, Visit.visit_utc_offset_min)
+        .where(among_ids(session, Visit.patient_id, [patient.id for patient in patients]))
+        .order_by(Visit.patient_id, Visit.visit_at, Visit.id)
     ).all()
-    last_visit: dict[int, tuple[datetime, int]] = {}
-    # (patient, visit, limb) → measurement; a later recording of the same limb replaces it.
-    measured: dict[tuple[int, int, str], OrderedMeasurement] = {}
-    visit_order: dict[int, int] = {}
-    for row in rows:
-        last_visit[row.patient_id] = (row.visit_at, row.visit_utc_offset_min)
-        order = visit_order.setdefault(row.visit_id, len(visit_order))
-        if row.run_id is None:
-            continue
-        measured[(row.patient_id, row.visit_id, row.limb)] = OrderedMeasurement(
-            visit_order=order,
-            visit_id=row.visit_id,
-            recording_id=row.recording_id,
-            run_id=row.run_id,
-            limb=row.limb,
-            affected=row.affected,
-            **headline_fields(row),
+    visit_order = {visit.id: order for order, visit in enumerate(visits)}
+    patient_of = {visit.id: visit.patient_id for visit in visits}
+    last_visit = {visit.patient_id: visit for visit in visits}
+    recordings = session.execute(
+        select(Recording.id, Recording.visit_id, Recording.limb, Recording.affected).where(
+            among_ids(session, Recording.visit_id, visit_order), Recording.affected.is_(True)
         )
-    courses: dict[int, dict[str, list[Measurement]]] = {}
-    for (patient_id, _, limb), measurement in measured.items():
-        courses.setdefault(patient_id, {}).setdefault(limb, []).append(measurement)
+    ).all()
+    runs = session.execute(
+        select(AnalysisRun.id, AnalysisRun.recording_id, *HEADLINE_COLUMNS)
+        .where(
+            among_ids(
+                session, AnalysisRun.recording_id, [recording.id for recording in recordings]
+            ),
+            AnalysisRun.status == RunStatus.SUCCEEDED.value,
+        )
+        .order_by(AnalysisRun.recording_id, AnalysisRun.id)
+    ).all()
+    newest_run = {run.recording_id: run for run in runs}  # later rows overwrite: newest wins
+    # (visit, limb) → its newest measured recording; a later recording replaces an earlier one.
+    measured = {
+        (recording.visit_id, recording.limb): recording
+        for recording in sorted(recordings, key=lambda recording: recording.id)
+        if recording.id in newest_run
+    }
+    courses: dict[int, dict[str, list]] = {}
+    for (visit_id, limb), recording in sorted(
+        measured.items(), key=lambda item: visit_order[item[0][0]]
+    ):
+        courses.setdefault(patient_of[visit_id], {}).setdefault(limb, []).append(recording)
+
+    def measurement(recording) -> OrderedMeasurement:
+        run = newest_run[recording.id]
+        return OrderedMeasurement(
+            visit_order=visit_order[recording.visit_id],
+            visit_id=recording.visit_id,
+            recording_id=recording.id,
+            run_id=run.id,
+            limb=recording.limb,
+            affected=recording.affected,
+            **headline_fields(run),
+        )
+
     summaries = {}
     for patient in patients:
-        by_limb = courses.get(patient.id, {})
-        for course in by_limb.values():
-            course.sort(key=lambda m: m.visit_order)
+        by_limb = {
+            limb: [measurement(course[0]), measurement(course[-1])]
+            for limb, course in courses.get(patient.id, {}).items()
+        }
         limb = _summary_limb(patient.affected_side, by_limb)
         visited = last_visit.get(patient.id)
         summaries[patient.id] = CourseSummary(
-            last_visit_at=visited[0] if visited else None,
-            last_visit_utc_offset_min=visited[1] if visited else None,
+            last_visit_at=visited.visit_at if visited else None,
+            last_visit_utc_offset_min=visited.visit_utc_offset_min if visited else None,
             limb=limb,
             baseline=by_limb[limb][0] if limb else None,
             latest=by_limb[limb][-1] if limb else None,

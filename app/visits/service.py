@@ -69,6 +69,32 @@ def view_visit(*, session: Session, visit_id: int, user: User) -> Visit:
     return TRAIL.view(session, user, get_visit(session=session, visit_id=visit_id, user=user))
 
 
+def visits_of(
+    *,
+    session: Session,
+    patient_id: int,
+    since: datetime | None = None,
+    until: datetime | None = None,
+    limit: int | None = None,
+    offset: int = 0,
+) -> tuple[list[Visit], int]:
+    """The patient's visits in time order, optionally within [since, until), and how many
+    match; not audited (the caller audits what it shows)."""
+    query = select(Visit).where(Visit.patient_id == patient_id)
+    if since is not None:
+        query = query.where(Visit.visit_at >= since)
+    if until is not None:
+        query = query.where(Visit.visit_at < until)
+    total = count_rows(session, query)
+    ordered = query.order_by(Visit.visit_at, Visit.id).offset(offset)
+    visits = list(session.scalars(ordered if limit is None else ordered.limit(limit)))
+    return visits, total
+
+
+def audit_visit_list(*, session: Session, user: User, patient_id: int, shown: int) -> None:
+    TRAIL.listed(session, user, patient_id=patient_id, detail=f"list of {shown} visits")
+
+
 def list_visits(
     *,
     session: Session,
@@ -81,14 +107,10 @@ def list_visits(
 ) -> tuple[list[Visit], int]:
     """The patient's visits in time order, optionally within [since, until); one audit row."""
     patient = get_patient(session=session, patient_id=patient_id, user=user)
-    query = select(Visit).where(Visit.patient_id == patient.id)
-    if since is not None:
-        query = query.where(Visit.visit_at >= since)
-    if until is not None:
-        query = query.where(Visit.visit_at < until)
-    total = count_rows(session, query)
-    visits = list(session.scalars(query.order_by(Visit.visit_at).limit(limit).offset(offset)))
-    TRAIL.listed(session, user, patient_id=patient.id, detail=f"list of {len(visits)} visits")
+    visits, total = visits_of(
+        session=session, patient_id=patient.id, since=since, until=until, limit=limit, offset=offset
+    )
+    audit_visit_list(session=session, user=user, patient_id=patient.id, shown=len(visits))
     session.commit()
     return visits, total
 
@@ -150,6 +172,12 @@ class RecordingState:
     k_status: str | None
 
 
+# Built once: an alias makes a proxy of each of the table's columns, and per call that cost
+# more than the query.
+LATEST_RUN = AnalysisRun.__table__.alias("latest_run")
+RESULT_RUN = AnalysisRun.__table__.alias("result_run")
+
+
 def _newest_run_id(*conditions: Any):
     """Per recording row of the enclosing query, its newest run's id (of those matching)."""
     return (
@@ -160,17 +188,17 @@ def _newest_run_id(*conditions: Any):
     )
 
 
-def recordings_of_visits(
+def recording_states(
     *, session: Session, patient_id: int, visit_ids: Sequence[int], user: User
 ) -> list[RecordingState]:
     """The recordings of some of the patient's visits, in upload order, with their analysis
-    state, in one query; one audit row. For clinicians and therapists, as the recordings API."""
+    state, in one query; not audited (see ``audit_recording_list``). For clinicians and
+    therapists, as the recordings API."""
     if not user.is_clinical:
         raise PermissionDeniedError("recordings are shown to clinicians and therapists only")
     if not visit_ids:
         return []
-    latest = AnalysisRun.__table__.alias("latest_run")
-    result = AnalysisRun.__table__.alias("result_run")
+    latest, result = LATEST_RUN, RESULT_RUN
     rows = session.execute(
         select(
             Recording.id,
@@ -199,7 +227,7 @@ def recordings_of_visits(
         .where(Visit.patient_id == patient_id, Recording.visit_id.in_(list(visit_ids)))
         .order_by(Recording.id)
     ).all()
-    states = [
+    return [
         RecordingState(
             recording_id=row.id,
             visit_id=row.visit_id,
@@ -214,6 +242,11 @@ def recordings_of_visits(
         )
         for row in rows
     ]
+
+
+def audit_recording_list(
+    *, session: Session, user: User, patient_id: int, shown: int, visits: int
+) -> None:
     record_event(
         session,
         actor=user,
@@ -221,7 +254,24 @@ def recordings_of_visits(
         entity_type="recording",
         entity_id=None,
         patient_id=patient_id,
-        detail=f"list of {len(states)} recordings of {len(visit_ids)} visits",
+        detail=f"list of {shown} recordings of {visits} visits",
     )
-    session.commit()
+
+
+def recordings_of_visits(
+    *, session: Session, patient_id: int, visit_ids: Sequence[int], user: User
+) -> list[RecordingState]:
+    """``recording_states``, with one audit row; commits."""
+    states = recording_states(
+        session=session, patient_id=patient_id, visit_ids=visit_ids, user=user
+    )
+    if visit_ids:
+        audit_recording_list(
+            session=session,
+            user=user,
+            patient_id=patient_id,
+            shown=len(states),
+            visits=len(visit_ids),
+        )
+        session.commit()
     return states

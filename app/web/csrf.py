@@ -11,8 +11,9 @@ from __future__ import annotations
 import hashlib
 import hmac
 import secrets
+from http.cookies import SimpleCookie
 
-from fastapi import Request, Response
+from fastapi import Request
 
 from app.core.config import Settings
 from app.core.errors import PermissionDeniedError
@@ -50,19 +51,18 @@ def rotate_nonce(request: Request) -> None:
     request.state.csrf_nonce = secrets.token_urlsafe(32)
 
 
-def issue_cookie(request: Request, response: Response) -> None:
-    """Set the nonce cookie when this request created or rotated it."""
+def nonce_cookie(request: Request) -> str | None:
+    """The ``Set-Cookie`` value for the nonce when this request created or rotated it."""
     nonce = getattr(request.state, "csrf_nonce", None)
-    if nonce and nonce != request.cookies.get(CSRF_COOKIE):
-        settings: Settings = request.app.state.settings
-        response.set_cookie(
-            CSRF_COOKIE,
-            nonce,
-            httponly=True,
-            samesite="strict",
-            secure=not settings.is_embedded,
-            path="/",
-        )
+    if not nonce or nonce == request.cookies.get(CSRF_COOKIE):
+        return None
+    settings: Settings = request.app.state.settings
+    cookie = SimpleCookie()
+    cookie[CSRF_COOKIE] = nonce
+    morsel = cookie[CSRF_COOKIE]
+    morsel.update({"path": "/", "httponly": True, "samesite": "strict"})
+    morsel["secure"] = not settings.is_embedded
+    return morsel.OutputString()
 
 
 def check_token(request: Request, submitted: str | None) -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Awaitable, Callable
+from starlette.datastructures import MutableHeaders
+from starlette.requests import Request
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from fastapi import Request, Response
-
-from app.web.csrf import issue_cookie
+from app.web.csrf import nonce_cookie
 
 # Scripts only from our own origin (no inline script, no eval); plotly.js sets
 # inline styles on its SVG, hence 'unsafe-inline' for styles alone.
@@ -37,14 +37,34 @@ STATIC_HEADERS = {
 STATIC_PREFIX = "/static/"
 
 
-async def security_headers(
-    request: Request, call_next: Callable[[Request], Awaitable[Response]]
-) -> Response:
-    response = await call_next(request)
-    for name, value in STATIC_HEADERS.items():
-        response.headers.setdefault(name, value)
-    if not request.url.path.startswith(STATIC_PREFIX):
-        # Pages and answers hold patient data: never keep them in a shared or disk cache.
-        response.headers.setdefault("Cache-Control", "no-store")
-    issue_cookie(request, response)
-    return response
+class SecurityHeaders:
+    """ASGI middleware: the headers above on every answer, ``no-store`` on all but static
+    files, and the CSRF nonce cookie where one was issued.
+
+    Plain ASGI rather than ``@app.middleware("http")``, whose per-request task group
+    and body streams cost more than the page's own audit write.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        request = Request(scope)
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = MutableHeaders(scope=message)
+                for name, value in STATIC_HEADERS.items():
+                    headers.setdefault(name, value)
+                if not request.url.path.startswith(STATIC_PREFIX):
+                    # Pages and answers hold patient data: never keep them in a shared cache.
+                    headers.setdefault("Cache-Control", "no-store")
+                cookie = nonce_cookie(request)
+                if cookie is not None:
+                    headers.append("set-cookie", cookie)
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from fastapi.routing import APIRoute, iter_route_contexts
 from fastapi.testclient import TestClient
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.users.roles import Role
 from app.web.paths import PLOTLY_URL, STATIC_DIR, TEMPLATE_DIR
@@ -230,3 +231,23 @@ def test_cookies_are_httponly_lax_and_secure_outside_the_embedded_mode(
         "httponly" in cookies["chamberlab_csrf"] and "samesite=strict" in cookies["chamberlab_csrf"]
     )
     assert ("; secure" in cookies["chamberlab_csrf"]) is secure
+
+
+def test_no_free_database_connection_is_answered_try_again(
+    sqlite_url: str, make_client: Callable[..., TestClient]
+) -> None:
+    """The pool's timeout (every connection busy) is a 503 with Retry-After, not a 500."""
+    client = make_client(sqlite_url)
+
+    def exhausted() -> None:
+        raise PoolTimeout("QueuePool limit of size 5 overflow 10 reached")
+
+    client.app.add_api_route("/api/v1/probe-busy", exhausted)
+    client.app.add_api_route("/probe-busy", exhausted)
+    api = client.get("/api/v1/probe-busy")
+    assert api.status_code == 503
+    assert api.json()["code"] == "server_busy"
+    assert api.headers["retry-after"] == "5"
+    page = client.get("/probe-busy")
+    assert page.status_code == 503
+    assert "too busy" in page.text and "QueuePool" not in page.text

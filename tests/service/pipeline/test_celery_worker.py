@@ -18,6 +18,7 @@ from pathlib import Path
 import psycopg
 import pytest
 
+from app.commands import WORKER_NICENESS
 from tests.service.pipeline.conftest import Clinic
 from tests.service.pipeline.test_upload_embedded import expected_result
 from tests.service.pipeline.worker_process import WorkerProcess
@@ -90,6 +91,27 @@ def test_upload_is_analysed_by_the_worker(pg_clinic: Clinic, start_worker, fast_
     assert run["status"] == "succeeded", run["error"]
     assert run["attempts"] == 1
     assert run["result"] == expected_result(fast_csv)
+
+
+def niceness_of_group(pgid: int) -> dict[int, int]:
+    """The nice value of each live process of a process group, by pid (from /proc)."""
+    found = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[2]) == pgid:
+            found[int(stat.parent.name)] = int(fields[16])
+    return found
+
+
+def test_the_worker_runs_below_the_web_server(start_worker) -> None:
+    """The worker and its pool's processes yield the processor to the pages being served."""
+    worker = start_worker()
+    niceness = niceness_of_group(worker.process.pid)
+    assert len(niceness) >= 2  # the worker and at least one pool process
+    assert set(niceness.values()) == {os.nice(0) + WORKER_NICENESS}
 
 
 def wait_for_lock_waiter(conn: psycopg.Connection, database: str, count: int = 1) -> None:

@@ -84,3 +84,13 @@ def test_the_worker_needs_a_broker(
     monkeypatch.delenv("CHAMBERLAB_REDIS_URL", raising=False)
     assert main(["worker"]) == 2
     assert "CHAMBERLAB_REDIS_URL" in capsys.readouterr().err
+
+
+def test_several_server_processes_need_a_broker(
+    fresh_settings: None, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    # Without one, analyses run inside the server process: there must be only one.
+    monkeypatch.setenv("CHAMBERLAB_ENV", "development")
+    monkeypatch.delenv("CHAMBERLAB_REDIS_URL", raising=False)
+    assert main(["serve", "--workers", "2"]) == 2
+    assert "--workers above 1 needs CHAMBERLAB_REDIS_URL" in capsys.readouterr().err
