@@ -10,10 +10,10 @@ from __future__ import annotations
 from typing import Any
 
 from app.analysis.charts import recording_figure
+from app.recordings.file_check import read_upload
 from app.recordings.signal import signal_view
 from estimator.cycles import DEFAULT_PRESSURES_MMHG, detect_holds
 from estimator.errors import AnalysisError, EstimatorError
-from estimator.io import ColumnMapping, read_recording
 from estimator.split import split_holds
 
 PREVIEW_TITLE = "Preview: the signal as read, with the detected holds shaded"
@@ -35,13 +35,7 @@ def preview_recording(
     be read. A file that reads but shows no cycle is a preview with ``cycles`` = 0 and the
     reason in ``problem``: the upload would fail its analysis."""
     try:
-        mapping = ColumnMapping.parse(column_map) if column_map else None
-        recording = read_recording(
-            data,
-            filename=filename,
-            mapping=mapping,
-            initial_circumference_mm=initial_circumference_mm,
-        )
+        recording = read_upload(data, filename, column_map, initial_circumference_mm)
     except (EstimatorError, ValueError) as error:
         raise PreviewError(str(error)) from None
     warnings = list(recording.warnings)
