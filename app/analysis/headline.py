@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
+from app.analysis.models import AnalysisRun
+
 
 class HeadlineRow(Protocol):
     mu_kpa: float | None
@@ -13,6 +15,18 @@ class HeadlineRow(Protocol):
     k_ci95_low_m2: float | None
     k_ci95_high_m2: float | None
     k_status: str | None
+
+
+# The run's columns behind ``HeadlineRow``, to select them together.
+HEADLINE_COLUMNS = (
+    AnalysisRun.mu_kpa,
+    AnalysisRun.mu_ci95_low_kpa,
+    AnalysisRun.mu_ci95_high_kpa,
+    AnalysisRun.k_m2,
+    AnalysisRun.k_ci95_low_m2,
+    AnalysisRun.k_ci95_high_m2,
+    AnalysisRun.k_status,
+)
 
 
 def interval(low: float | None, high: float | None) -> tuple[float, float] | None:

@@ -52,14 +52,13 @@ def patient_overview(
         recordings = recording_states(
             session=session, patient_id=patient.id, visit_ids=visit_ids, user=user
         )
-        if visit_ids:
-            audit_recording_list(
-                session=session,
-                user=user,
-                patient_id=patient.id,
-                shown=len(recordings),
-                visits=len(visit_ids),
-            )
+        audit_recording_list(
+            session=session,
+            user=user,
+            patient_id=patient.id,
+            shown=len(recordings),
+            visits=len(visit_ids),
+        )
         trend = trend_of(session=session, patient=patient, visits=everything)
         audit_trend_view(session=session, user=user, patient_id=patient.id)
     session.commit()

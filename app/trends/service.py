@@ -9,7 +9,7 @@ from datetime import datetime
 from sqlalchemy import Select, bindparam, select
 from sqlalchemy.orm import Session
 
-from app.analysis.headline import headline_fields, interval
+from app.analysis.headline import HEADLINE_COLUMNS, headline_fields, interval
 from app.analysis.models import AnalysisRun, RunStatus
 from app.audit.service import record_event
 from app.core.db import among_ids
@@ -65,16 +65,6 @@ def calibrated_point(row) -> CalibratedPoint | None:
         m=row.m_calibrated,
     )
 
-
-HEADLINE_COLUMNS = (
-    AnalysisRun.mu_kpa,
-    AnalysisRun.mu_ci95_low_kpa,
-    AnalysisRun.mu_ci95_high_kpa,
-    AnalysisRun.k_m2,
-    AnalysisRun.k_ci95_low_m2,
-    AnalysisRun.k_ci95_high_m2,
-    AnalysisRun.k_status,
-)
 
 CALIBRATION_COLUMNS = (
     SimulationRun.id.label("simulation_run_id"),
@@ -296,9 +286,9 @@ def course_summaries(
     patient_of = {visit.id: visit.patient_id for visit in visits}
     last_visit = {visit.patient_id: visit for visit in visits}
     recordings = session.execute(
-        select(Recording.id, Recording.visit_id, Recording.limb, Recording.affected).where(
-            among_ids(session, Recording.visit_id, visit_order), Recording.affected.is_(True)
-        )
+        select(Recording.id, Recording.visit_id, Recording.limb, Recording.affected)
+        .where(among_ids(session, Recording.visit_id, visit_order), Recording.affected.is_(True))
+        .order_by(Recording.id)
     ).all()
     runs = session.execute(
         select(AnalysisRun.id, AnalysisRun.recording_id, *HEADLINE_COLUMNS)
@@ -314,7 +304,7 @@ def course_summaries(
     # (visit, limb) → its newest measured recording; a later recording replaces an earlier one.
     measured = {
         (recording.visit_id, recording.limb): recording
-        for recording in sorted(recordings, key=lambda recording: recording.id)
+        for recording in recordings
         if recording.id in newest_run
     }
     courses: dict[int, dict[str, list]] = {}

@@ -10,7 +10,7 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.analysis.headline import headline_fields
+from app.analysis.headline import HEADLINE_COLUMNS, headline_fields
 from app.analysis.models import AnalysisRun, RunStatus
 from app.audit.service import record_event
 from app.audit.trail import Trail
@@ -85,10 +85,11 @@ def visits_of(
         query = query.where(Visit.visit_at >= since)
     if until is not None:
         query = query.where(Visit.visit_at < until)
-    total = count_rows(session, query)
     ordered = query.order_by(Visit.visit_at, Visit.id).offset(offset)
     visits = list(session.scalars(ordered if limit is None else ordered.limit(limit)))
-    return visits, total
+    if limit is None and offset == 0:
+        return visits, len(visits)  # all of them: no need to count
+    return visits, count_rows(session, query)
 
 
 def audit_visit_list(*, session: Session, user: User, patient_id: int, shown: int) -> None:
@@ -210,13 +211,7 @@ def recording_states(
             latest.c.status,
             latest.c.progress,
             result.c.id.label("result_run_id"),
-            result.c.mu_kpa,
-            result.c.mu_ci95_low_kpa,
-            result.c.mu_ci95_high_kpa,
-            result.c.k_m2,
-            result.c.k_ci95_low_m2,
-            result.c.k_ci95_high_m2,
-            result.c.k_status,
+            *(result.c[column.key] for column in HEADLINE_COLUMNS),
         )
         .join(Visit, Visit.id == Recording.visit_id)
         .outerjoin(latest, latest.c.id == _newest_run_id())
@@ -247,6 +242,9 @@ def recording_states(
 def audit_recording_list(
     *, session: Session, user: User, patient_id: int, shown: int, visits: int
 ) -> None:
+    """One row for the recordings of ``visits`` visits; none when no visit was asked about."""
+    if not visits:
+        return
     record_event(
         session,
         actor=user,
@@ -265,13 +263,8 @@ def recordings_of_visits(
     states = recording_states(
         session=session, patient_id=patient_id, visit_ids=visit_ids, user=user
     )
-    if visit_ids:
-        audit_recording_list(
-            session=session,
-            user=user,
-            patient_id=patient_id,
-            shown=len(states),
-            visits=len(visit_ids),
-        )
-        session.commit()
+    audit_recording_list(
+        session=session, user=user, patient_id=patient_id, shown=len(states), visits=len(visit_ids)
+    )
+    session.commit()
     return states
