@@ -1,20 +1,9 @@
-"""The patient form: its fields, and a patient's values as the edit form shows them."""
+"""The patient form: a patient's values as the edit form shows them."""
 
 from __future__ import annotations
 
 from app.patients.models import Patient
-
-PATIENT_FIELDS = (
-    "study_code",
-    "name",
-    "date_of_birth",
-    "hospital_number",
-    "sex",
-    "diagnosis",
-    "stage",
-    "affected_side",
-    "notes",
-)
+from app.patients.service import PATIENT_FIELDS
 
 
 def patient_values(patient: Patient) -> dict[str, str]:

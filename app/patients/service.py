@@ -22,7 +22,9 @@ from app.recordings.storage import RawFileStore
 from app.users.models import User
 from app.visits.models import Visit
 
-AUDITED_FIELDS = (
+# What a clinician records about a patient: the fields of its form, and those its audit
+# trail snapshots.
+PATIENT_FIELDS = (
     "study_code",
     "name",
     "date_of_birth",
@@ -38,7 +40,7 @@ STUDY_CODE_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"  # no 0/O or 1/I to mis
 
 
 def patient_snapshot(patient: Patient) -> dict[str, Any]:
-    return {field: getattr(patient, field) for field in AUDITED_FIELDS}
+    return {field: getattr(patient, field) for field in PATIENT_FIELDS}
 
 
 TRAIL = Trail("patient", snapshot=patient_snapshot, patient_of=lambda patient: patient.id)

@@ -18,10 +18,11 @@ from app.core.db import SessionDep
 from app.core.errors import ConflictError, UnprocessableError
 from app.core.schemas import EntityId, text
 from app.patients import service
-from app.patients.forms import PATIENT_FIELDS, patient_values
+from app.patients.forms import patient_values
 from app.patients.models import AffectedSide, IslStage, Patient, Sex
 from app.patients.overview import patient_overview
 from app.patients.schemas import PatientCreate, PatientUpdate
+from app.patients.service import PATIENT_FIELDS
 from app.trends.charts import MU, K, has_measurements, treatment_lines, trend_figure
 from app.trends.service import CourseSummary, course_summaries
 from app.trends.summary import k_change_of, limb_courses, mu_change_of
