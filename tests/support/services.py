@@ -107,7 +107,13 @@ def postgres_url(database: str, driver: str = "postgresql+psycopg") -> str:
 
 
 def redis_url(db: int = 0) -> str:
-    return f"redis://{REDIS_HOST}:{REDIS_PORT}/{db}"
+    """The test Redis database `db`, shifted by CHAMBERLAB_TEST_REDIS_DB_OFFSET.
+
+    Queues are shared per Redis database, so two test runs on one machine (two
+    checkouts, say) would take each other's tasks; each run can be given its own range.
+    """
+    offset = int(os.environ.get("CHAMBERLAB_TEST_REDIS_DB_OFFSET", "0"))
+    return f"redis://{REDIS_HOST}:{REDIS_PORT}/{(db + offset) % 16}"
 
 
 @dataclass(frozen=True)
