@@ -281,15 +281,16 @@ def run_all(
     out: str | None,
 ) -> list[dict[str, Any]]:
     """``function`` over ``todo`` in ``workers`` fresh processes, printing ``describe`` of each
-    result as it comes, and the raw results written to ``out`` (JSON) when given."""
+    result as it comes, and the raw results written to ``out`` (JSON) when given, after
+    every result, so that a long run stopped part-way keeps what it finished."""
     results = []
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
         for result in pool.imap(function, todo):
             results.append(result)
             print(describe(result), flush=True)
-    if out:
-        with open(out, "w", encoding="utf-8") as handle:
-            json.dump(results, handle)
+            if out:
+                with open(out, "w", encoding="utf-8") as handle:
+                    json.dump(results, handle)
     return results
 
 
