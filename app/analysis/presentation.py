@@ -7,14 +7,17 @@ stored and what the API answers. The inputs are named by the parameter list.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Self
 
 from app.analysis.headline import RunHeadline
+from app.analysis.intervals import ShownIntervals, shown_intervals
 from app.analysis.models import AnalysisRun
 from app.analysis.result import StoredAnalysis, StoredCycle
 from app.jobs.models import RunStatus
 from app.recordings.parameters import BY_NAME, PARAMETERS, form_text
 from app.web.numbers import DASH, format_number
+from estimator.analysis import PAPER_M
 
 GEOMETRY_DIGITS = 4  # radii to 0.1 mm
 
@@ -42,18 +45,32 @@ def cycle_name(stored: StoredAnalysis, index: int | None) -> str | None:
     return f"cycle {index + 1} ({cycle.pressure_mmhg:.0f} mmHg)"
 
 
+def m_words(m: float | None) -> str:
+    """Which M the standard k was worked out with, in words."""
+    if m is None or math.isclose(m, PAPER_M):
+        return f"with the paper's M = {format_number(PAPER_M)}"
+    return f"with the M given for this run, M = {format_number(m)}"
+
+
 class AnalysisHeadline(RunHeadline):
     """The run's headline as the analysis page shows it: with μ by eq. 20, the cycle each
-    number comes from, and why k is not determinable."""
+    number comes from, both intervals of each number with their parts, the M of k, and why
+    k is not determinable with the largest k the data allow."""
 
     mu_eq20_kpa: float | None
     mu_cycle: str
     k_cycle: str | None
     k_reason: str | None
+    k_reason_code: str | None = None
+    k_upper95_m2: float | None = None
+    m_words: str = ""
+    mu_intervals: ShownIntervals | None = None
+    k_intervals: ShownIntervals | None = None
 
     @classmethod
     def of(cls, stored: StoredAnalysis) -> Self:
         found = stored.result
+        m = stored.params.m if stored.params is not None else None
         return cls(
             mu_kpa=found.mu_kpa,
             mu_ci95_kpa=found.mu_kpa_ci95,
@@ -64,6 +81,17 @@ class AnalysisHeadline(RunHeadline):
             mu_cycle=cycle_name(stored, found.mu_cycle) or DASH,
             k_cycle=cycle_name(stored, found.k_cycle),
             k_reason=found.k_reason,
+            k_reason_code=found.k_reason_code,
+            k_upper95_m2=found.k_m2_upper95,
+            m_words=m_words(m),
+            mu_intervals=shown_intervals(
+                found.mu_kpa_ci95_noise, found.mu_kpa_ci95, found.mu_kpa_ci95_parts
+            ),
+            k_intervals=shown_intervals(
+                found.k_m2_ci95_noise, found.k_m2_ci95, found.k_m2_ci95_parts
+            )
+            if found.k_m2 is not None
+            else None,
         )
 
 

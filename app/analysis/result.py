@@ -49,6 +49,67 @@ class StoredGeometry(Stored):
     test: str | None = None
 
 
+class StoredFinding(Stored):
+    """One finding of the estimator: a stable code, its severity, one sentence and the
+    numbers it quotes (estimator 0.2; earlier results carry the sentences only)."""
+
+    code: str
+    severity: str | None = None
+    message: str = ""
+    cycle: int | None = None
+    time_s: float | None = None
+    size_mm: float | None = None
+    rate_mm_per_min: float | None = None
+    value: float | None = None
+
+
+class StoredPart(Stored):
+    """One named part of an interval: the range that source of uncertainty alone gives."""
+
+    part: str
+    label: str | None = None
+    low: float
+    high: float
+
+
+class StoredExcluded(Stored):
+    """A hold that gives no number, and why."""
+
+    index: int
+    pressure_mmhg: float
+    t_inflate_s: float | None = None
+    t_release_s: float | None = None
+    code: str
+    reason: str = ""
+
+
+class StoredDrift(Stored):
+    """The gauge drift the estimator took out."""
+
+    model: str | None = None
+    rate_mm_per_min: float
+    rate_se_mm_per_min: float | None = None
+    parts: int | None = None
+    unloaded_s: float | None = None
+
+
+class StoredStep(Stored):
+    """A step of the circumference (a gauge slip, a movement) that was taken out."""
+
+    time_s: float
+    size_mm: float
+    size_se_mm: float | None = None
+    where: str | None = None
+    cycle: int | None = None
+
+
+class StoredParams(Stored):
+    """The model constants the run used."""
+
+    m: float | None = None
+    m_range: Interval | None = None
+
+
 class StoredCycle(Stored):
     """One analysed hold: its times on the recording's clock (s), its split and its numbers."""
 
@@ -67,6 +128,12 @@ class StoredCycle(Stored):
     mu_kpa_eq20: float | None = None
     k_m2: float | None = None
     flags: list[str] = []
+    measured_from: str | None = None
+    delta_c_undrained_own_mm: float | None = None
+    noise_mm: float | None = None
+    mu_kpa_ci95: Interval | None = None
+    mu_kpa_ci95_noise: Interval | None = None
+    findings: list[StoredFinding] = []
 
 
 class StoredEstimate(Stored):
@@ -81,6 +148,13 @@ class StoredEstimate(Stored):
     k_cycle: int | None = None
     k_status: str | None = None
     k_reason: str | None = None
+    k_reason_code: str | None = None
+    mu_kpa_ci95_noise: Interval | None = None
+    k_m2_ci95_noise: Interval | None = None
+    k_m2_upper95: float | None = None
+    mu_kpa_ci95_parts: list[StoredPart] = []
+    k_m2_ci95_parts: list[StoredPart] = []
+    findings: list[StoredFinding] = []
 
 
 class StoredAnalysis(Stored):
@@ -89,9 +163,14 @@ class StoredAnalysis(Stored):
     estimator_version: str | None = None
     recording: StoredRecording | None = None
     geometry: StoredGeometry | None = None
+    params: StoredParams | None = None
     cycles: list[StoredCycle] = []
     result: StoredEstimate
     warnings: list[str] = []
+    excluded_holds: list[StoredExcluded] = []
+    drift: StoredDrift | None = None
+    steps: list[StoredStep] = []
+    findings: list[StoredFinding] = []
 
     @classmethod
     def read(cls, document: dict[str, Any] | None) -> StoredAnalysis | None:

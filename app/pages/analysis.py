@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 
 from app.analysis import presentation
 from app.analysis.chart import run_chart
+from app.analysis.findings import shown_findings
 from app.analysis.job import reanalyse_and_queue
 from app.analysis.presentation import progress_links
 from app.analysis.result import StoredAnalysis
@@ -75,6 +76,7 @@ def analysis_context(
         "headline": presentation.AnalysisHeadline.of(stored) if stored else None,
         "cycles": presentation.cycle_rows(stored) if stored else [],
         "warnings": stored.warnings if stored else [],
+        "findings": shown_findings(stored) if stored else [],
         "parameters": presentation.parameter_rows(run),
         "history": presentation.history_rows(history),
         "chart": drawn,

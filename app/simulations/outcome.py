@@ -14,12 +14,12 @@ import numpy as np
 from app.analysis.job import Reanalysed
 from app.simulations.models import SimulationKind
 from app.simulations.parameters import SimulationParameters
+from app.simulations.steps import CALIBRATION_SHARE
 from simulator.calibration import NO_CREEP_PERMEABILITY_M2, calibrate
 from simulator.replay import resimulate
 from simulator.version import __version__
 
 MAX_SERIES_POINTS = 5000  # charts draw this many; the full curve stays in the raw file
-CALIBRATION_SHARE = 0.85  # of the progress bar; the check of the result takes the rest
 
 Progress = Callable[[float], None]
 

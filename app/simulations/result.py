@@ -45,10 +45,23 @@ class Series(Stored):
 class StoredCheck(Stored):
     """The test re-simulated with the estimated (or calibrated) μ and k."""
 
+    simulator_version: str | None = None
+    model: str | None = None
     holds: list[ComparedHold] = Field(default_factory=list)
     rmse_mm: float | None = None
     rmse_percent_of_drop: float | None = None
+    total_drop_mm: float | None = None
     series: Series | None = None
+    warnings: list[str] = Field(default_factory=list)
+
+
+class StoredPart(Stored):
+    """One named part of a calibrated value's interval (``simulator.model_uncertainty``)."""
+
+    name: str
+    low: float
+    high: float
+    basis: str = ""
 
 
 class StoredCalibration(Stored):
@@ -64,6 +77,14 @@ class StoredCalibration(Stored):
     m: float | None = None
     standard_m: float | None = None
     skin: StoredSkin | None = None
+    skin_range_mpa: Interval | None = None
+    skin_measured: bool | None = None
+    readout: str | None = None
+    model: str | None = None
+    mu_parts_kpa: list[StoredPart] = Field(default_factory=list)
+    k_parts_m2: list[StoredPart] = Field(default_factory=list)
+    mu_dominant_text: str | None = None
+    k_dominant_text: str | None = None
     converged: bool = False
     iterations: list[dict[str, Any]] = Field(default_factory=list)
 

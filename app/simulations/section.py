@@ -14,6 +14,7 @@ from app.identity.models import User
 from app.jobs.models import RunStatus
 from app.simulations import presentation
 from app.simulations.charts import comparison_figure
+from app.simulations.fit_words import shown_check
 from app.simulations.models import SimulationRun
 from app.simulations.parameters import DEFAULT_SKIN
 from app.simulations.result import StoredSimulation
@@ -58,8 +59,8 @@ def simulation_section(
     calibration = _latest_calibration(rows)
     figure = None
     stored = StoredSimulation.read(shown.result) if shown is not None else None
+    analysed = StoredAnalysis.read(run.result)
     if stored is not None and stored.check.series is not None:
-        analysed = StoredAnalysis.read(run.result)
         holds = analysed.cycles if analysed is not None else []
         figure = figure_json(comparison_figure(stored.check.series, holds, title=CHART_TITLE))
     return {
@@ -69,6 +70,9 @@ def simulation_section(
         "simulation_inputs": presentation.model_words(shown) if shown else None,
         "simulation_holds": presentation.hold_rows(shown) if shown else [],
         "simulation_figure": figure,
+        "model_check": shown_check(stored, analysed) if stored is not None else None,
+        "physics_warnings": presentation.physics_warnings(shown) if shown else [],
+        "pending_step": presentation.progress_step(pending) if pending else None,
         "calibration": calibration,
         "calibrated": presentation.calibrated(calibration) if calibration else None,
         "pending_simulation": pending,

@@ -14,6 +14,7 @@ from app.core.schemas import EntityId
 from app.identity.deps import ClinicalUser
 from app.jobs.models import polled_state
 from app.simulations import service
+from app.simulations.presentation import progress_step
 
 router = APIRouter(include_in_schema=False)
 
@@ -22,6 +23,7 @@ router = APIRouter(include_in_schema=False)
 def simulation_status(
     simulation_id: EntityId, user: ClinicalUser, session: SessionDep
 ) -> JSONResponse:
-    """What the progress bar polls: status, progress and error."""
+    """What the progress bar polls: status, progress, error and, while it runs, which
+    simulation of the run is at work."""
     row = service.simulation_status(session=session, simulation_id=simulation_id, user=user)
-    return JSONResponse(polled_state(row))
+    return JSONResponse(polled_state(row) | {"step": progress_step(row)})

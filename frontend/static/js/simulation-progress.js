@@ -6,7 +6,7 @@ document.addEventListener("DOMContentLoaded", () => {
   function describe(status) {
     if (status.status === "queued") return "Waiting for the simulation to start…";
     if (status.status === "running") {
-      return `Simulating… ${Math.round(status.progress * 100)} % of the simulated test`;
+      return status.step ? `Simulating: ${status.step}` : `Simulating… ${Math.round(status.progress * 100)} %`;
     }
     if (status.status === "succeeded") return "Finished: showing the result…";
     return "The simulation failed.";

@@ -165,7 +165,13 @@ def test_the_progress_poll_answers_the_state_and_is_not_audited(analysed):
         )
     before = len(clinic.audit("therapist", "view", "simulation_run"))
     status = clinic.client("therapist").get(f"/simulations/{row.id}/status")
-    assert status.json() == {"status": "queued", "progress": 0.0, "error": None, "finished": False}
+    assert status.json() == {
+        "status": "queued",
+        "progress": 0.0,
+        "error": None,
+        "finished": False,
+        "step": None,
+    }
     assert len(clinic.audit("therapist", "view", "simulation_run")) == before
     page = page_of(clinic, run)
     assert f'data-status-url="/simulations/{row.id}/status"' in page.text
