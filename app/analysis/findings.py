@@ -219,8 +219,8 @@ def _excluded_pressure(stored: StoredAnalysis, index: int) -> float | None:
 
 
 def all_findings(stored: StoredAnalysis) -> list[StoredFinding]:
-    """Every finding of a result, once: the test's, the headline's, each cycle's, and each
-    excluded hold's reason (as a finding with its code)."""
+    """Every finding of a result, once: the test's, the headline's, each cycle's, each
+    excluded hold's reason and why k is not determinable (as findings with their codes)."""
     found: list[StoredFinding] = [*stored.findings, *stored.result.findings]
     for cycle in stored.cycles:
         found.extend(cycle.findings)
@@ -234,6 +234,17 @@ def all_findings(stored: StoredAnalysis) -> list[StoredFinding]:
         )
         for hold in stored.excluded_holds
     )
+    estimate = stored.result
+    if estimate.k_reason_code and not any(f.code == estimate.k_reason_code for f in found):
+        # why k is not determinable, when no finding already says it
+        found.append(
+            StoredFinding(
+                code=estimate.k_reason_code,
+                severity="excluded",
+                message=estimate.k_reason or "",
+                cycle=None,
+            )
+        )
     unique: list[StoredFinding] = []
     for finding in found:
         if not any(
