@@ -53,6 +53,10 @@ def test_a_clinician_checks_and_calibrates_an_analysis(page, live_server, tmp_pa
         screenshot(page, "simulation-progress")
     page.wait_for_selector("#simulation-chart .main-svg", timeout=SIMULATION_TIMEOUT_MS)
     assert "RMSE over the holds" in section.inner_text()
+    checked = section.inner_text()
+    assert re.search(r"Model check: (good fit|fair|poor: the model does not explain)", checked)
+    assert "Simulator model version " in checked
+    assert "Fast (undrained) drop, measured (mm)" in checked and "ueu" not in checked
     rows = section.locator("table.simulation-holds tbody tr")
     assert rows.count() == 1
     assert page.locator("#simulation-chart .shapelayer path").count() == 1  # the hold shaded
@@ -70,6 +74,10 @@ def test_a_clinician_checks_and_calibrates_an_analysis(page, live_server, tmp_pa
     ]
     assert calibration["status"] == "succeeded", calibration["error"]
     assert "(M = 0.300)" in values and "(this patient)" in values
+    assert "with the paper's M = 0.300" in values and "this model's calibration" in values
+    assert "What the calibrated intervals rest on: the interval of μ is dominated by" in (
+        section.inner_text()
+    )
     assert re.search(r"\(M = 0\.\d{3}\)", values.split("(M = 0.300)")[1])
     screenshot(page, "simulation-calibration-1280")
     at_width(page, 768)
