@@ -160,6 +160,10 @@ VALUE_WORDS: dict[str, Callable[[float], str]] = {
 }
 
 
+# What a finding's ``size_mm`` is, where it is not the size of what was seen.
+SIZE_WORDS = {"drift_dominates": "drift over the hold"}
+
+
 @dataclass(frozen=True)
 class ShownFinding:
     """A finding as a page shows it."""
@@ -181,7 +185,7 @@ def finding_details(finding: StoredFinding) -> tuple[str, ...]:
     if finding.time_s is not None:
         details.append(f"at {minutes_seconds(finding.time_s)} into the recording")
     if finding.size_mm is not None:
-        details.append(f"size {finding.size_mm:+.2f} mm")
+        details.append(f"{SIZE_WORDS.get(finding.code, 'size')} {finding.size_mm:+.2f} mm")
     if finding.rate_mm_per_min is not None:
         details.append(f"rate {finding.rate_mm_per_min:+.3f} mm/min")
     if finding.value is not None and finding.code in VALUE_WORDS:
@@ -206,12 +210,12 @@ def shown_finding(finding: StoredFinding, where: str) -> ShownFinding:
 
 
 def hold_words(stored: StoredAnalysis, index: int | None) -> str:
-    """``"hold 2 (80 mmHg)"``, or ``"the whole test"``."""
+    """``"hold 2, 80 mmHg"``, or ``"the whole test"``."""
     if index is None:
         return "the whole test"
     cycle = stored.cycle(index)
     pressure = cycle.pressure_mmhg if cycle is not None else _excluded_pressure(stored, index)
-    return f"hold {index + 1}" + (f" ({pressure:.0f} mmHg)" if pressure is not None else "")
+    return f"hold {index + 1}" + (f", {pressure:.0f} mmHg" if pressure is not None else "")
 
 
 def _excluded_pressure(stored: StoredAnalysis, index: int) -> float | None:
@@ -253,6 +257,12 @@ def all_findings(stored: StoredAnalysis) -> list[StoredFinding]:
         ):
             unique.append(finding)
     return unique
+
+
+def seen_words(finding: StoredFinding) -> str:
+    """What a finding saw, in a few words (for a table cell)."""
+    wording = WORDS.get(finding.code)
+    return wording.seen if wording else finding.message
 
 
 def shown_findings(stored: StoredAnalysis) -> list[ShownFinding]:

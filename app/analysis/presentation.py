@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any, Self
 
+from app.analysis.findings import seen_words
 from app.analysis.headline import RunHeadline
 from app.analysis.intervals import ShownIntervals, shown_intervals
 from app.analysis.models import AnalysisRun
@@ -104,6 +105,13 @@ class CycleRow(StoredCycle):
     @property
     def number(self) -> int:
         return self.index + 1
+
+    @property
+    def finding_words(self) -> list[str]:
+        """The hold's findings in a few words each (the older results' sentences as written)."""
+        if self.findings:
+            return [seen_words(f) for f in self.findings]
+        return list(self.flags)
 
 
 def cycle_rows(stored: StoredAnalysis) -> list[CycleRow]:

@@ -58,11 +58,11 @@ def test_incomplete_holds_say_why_and_where():
     _, ended = stored_result(CASES["truncated"])
     (loaded,) = [f for f in shown_findings(started) if f.code == "starts_loaded"]
     assert loaded.seen == "incomplete hold: no baseline before it"
-    assert loaded.where.startswith("hold 1 (") and loaded.severity_words == "gives no number"
+    assert loaded.where.startswith("hold 1, ") and loaded.severity_words == "gives no number"
     (cut,) = [f for f in shown_findings(ended) if f.code == "truncated"]
     assert cut.seen == "incomplete hold: never released"
     hold = ended.excluded_holds[0]
-    assert cut.where == f"hold {hold.index + 1} ({hold.pressure_mmhg:.0f} mmHg)"
+    assert cut.where == f"hold {hold.index + 1}, {hold.pressure_mmhg:.0f} mmHg"
 
 
 def test_a_step_and_the_drift_carry_their_time_size_and_rate():

@@ -56,7 +56,7 @@ def test_an_incomplete_hold_says_why(clinic, tmp_path):
     (hold,) = [h for h in stored.excluded_holds if h.code == "starts_loaded"]
     seen = WORDS["starts_loaded"].seen
     assert (
-        f"{seen[0].upper()}{seen[1:]} (hold {hold.index + 1} ({hold.pressure_mmhg:.0f} mmHg))"
+        f"{seen[0].upper()}{seen[1:]} (hold {hold.index + 1}, {hold.pressure_mmhg:.0f} mmHg)"
         in text
     )
     assert WORDS["starts_loaded"].meaning in text
