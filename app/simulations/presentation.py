@@ -102,8 +102,9 @@ def calibrated(row: SimulationRun) -> Calibrated | None:
 WARNING_MEANINGS = (
     (
         "compacted beyond its fluid content",
-        "the simulated slow creep is too fast, so the comparison overstates the creep the "
-        "model predicts, and a calibrated M and k made with it should not be relied on",
+        "there the model presses out fluid the tissue does not hold, so its slow creep is "
+        "too fast; the simulated curve, and a calibrated M and k made with it, should not be "
+        "relied on",
     ),
 )
 WARNING_MEANING = "the simulation left the range where the model is valid; read it with care"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from hypothesis import given
@@ -15,10 +16,12 @@ from app.analysis.findings import (
     shown_finding,
     shown_findings,
 )
+from app.analysis.presentation import AnalysisHeadline, cycle_rows
 from app.analysis.result import StoredAnalysis, StoredFinding
 from estimator import analyze
 from estimator.flags import FLAG_CODES, minutes_seconds
 from estimator.geometry import Geometry
+from tests import estimator as clinic_data
 from tests.estimator import clinic
 
 CASES = {
@@ -104,3 +107,15 @@ def test_a_result_before_codes_keeps_its_sentences():
         }
     )
     assert [f.meaning for f in shown_findings(old)] == ["an old warning"]
+
+
+@pytest.mark.parametrize("name", ["result-0.1.0.json", "result-0.1.0-no-creep.json"])
+def test_a_stored_result_of_the_earlier_estimator_is_shown_as_it_was(name):
+    data = json.loads((Path(clinic_data.__file__).with_name("data") / name).read_text())
+    stored = StoredAnalysis.model_validate(data)
+    sentences = data.get("warnings", []) + [f for c in data["cycles"] for f in c["flags"]]
+    assert [f.message for f in shown_findings(stored)] == sentences
+    headline = AnalysisHeadline.of(stored)
+    assert headline.mu_kpa == data["result"]["mu_kpa"]
+    assert headline.m_words.startswith("with ")
+    assert all(row.finding_words == row.flags for row in cycle_rows(stored))

@@ -18,7 +18,7 @@ from app.simulations import service as simulations
 from app.simulations.fit_words import VERDICT_WORDS, judged
 from app.simulations.job import compute, simulate_run
 from app.simulations.models import SimulationRun
-from app.simulations.presentation import WARNING_MEANINGS
+from app.simulations.presentation import WARNING_MEANING, WARNING_MEANINGS
 from app.simulations.result import StoredSimulation
 from app.simulations.steps import CALIBRATION_SHARE, SLOTS, calibration_step
 from app.web.numbers import format_number
@@ -98,7 +98,8 @@ def test_a_physics_warning_is_shown_with_what_it_means(analysed):
         History(min_tissue_j=0.7, max_closed_share=0.05), Scenario(geometry=geometry)
     )
     row = stored_row(clinic, simulation_id)
-    result = row.result | {"check": row.result["check"] | {"warnings": [warning]}}
+    other = "a warning this page has no words for"
+    result = row.result | {"check": row.result["check"] | {"warnings": [warning, other]}}
     with session_factory(clinic.database_url)() as session:
         session.execute(
             update(SimulationRun).where(SimulationRun.id == simulation_id).values(result=result)
@@ -107,6 +108,7 @@ def test_a_physics_warning_is_shown_with_what_it_means(analysed):
     text = visible(page_of(clinic, run).text)
     assert "The model warns:" in text and warning in text
     assert f"For the result: {WARNING_MEANINGS[0][1]}" in text
+    assert f"{other}. For the result: {WARNING_MEANING}" in text
 
 
 def test_the_calibrated_values_are_labelled_with_what_dominates(analysed):
