@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any, Self
 
-from app.analysis.findings import seen_words
+from app.analysis.findings import WORDS, seen_words
 from app.analysis.headline import RunHeadline
 from app.analysis.intervals import ShownIntervals, shown_intervals
 from app.analysis.models import AnalysisRun
@@ -63,6 +63,7 @@ class AnalysisHeadline(RunHeadline):
     k_cycle: str | None
     k_reason: str | None
     k_reason_code: str | None = None
+    k_reason_words: str | None = None
     k_upper95_m2: float | None = None
     m_words: str = ""
     mu_intervals: ShownIntervals | None = None
@@ -83,6 +84,9 @@ class AnalysisHeadline(RunHeadline):
             k_cycle=cycle_name(stored, found.k_cycle),
             k_reason=found.k_reason,
             k_reason_code=found.k_reason_code,
+            k_reason_words=WORDS[found.k_reason_code].meaning
+            if found.k_reason_code in WORDS
+            else None,
             k_upper95_m2=found.k_m2_upper95,
             m_words=m_words(m),
             mu_intervals=shown_intervals(

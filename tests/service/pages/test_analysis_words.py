@@ -107,4 +107,5 @@ def test_k_not_determinable_gives_its_reason_and_upper_bound(clinic, tmp_path, m
     assert "not determinable" in text and found["k_reason"] in text
     assert f"k is at most {format_permeability(found['k_m2_upper95'])} m²" in text
     assert "with the M given for this run, M = 0.250" in text
-    assert WORDS["no_creep"].meaning in text
+    meaning = WORDS["no_creep"].meaning
+    assert f"{meaning[:1].upper()}{meaning[1:]}. The estimator's reason {found['k_reason']}" in text
