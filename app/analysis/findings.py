@@ -162,6 +162,8 @@ VALUE_WORDS: dict[str, Callable[[float], str]] = {
 
 # What a finding's ``size_mm`` is, where it is not the size of what was seen.
 SIZE_WORDS = {"drift_dominates": "drift over the hold"}
+# What a finding's ``time_s`` marks, where it is not the moment of what was seen.
+TIME_WORDS = {"starts_loaded": "released at", "truncated": "the recording ends at"}
 
 
 @dataclass(frozen=True)
@@ -183,7 +185,8 @@ def finding_details(finding: StoredFinding) -> tuple[str, ...]:
     """The numbers the finding quotes, in words: time, size, rate and its own value."""
     details = []
     if finding.time_s is not None:
-        details.append(f"at {minutes_seconds(finding.time_s)} into the recording")
+        moment = TIME_WORDS.get(finding.code, "at")
+        details.append(f"{moment} {minutes_seconds(finding.time_s)} into the recording")
     if finding.size_mm is not None:
         details.append(f"{SIZE_WORDS.get(finding.code, 'size')} {finding.size_mm:+.2f} mm")
     if finding.rate_mm_per_min is not None:

@@ -66,6 +66,10 @@ def test_incomplete_holds_say_why_and_where():
     assert cut.seen == "incomplete hold: never released"
     hold = ended.excluded_holds[0]
     assert cut.where == f"hold {hold.index + 1}, {hold.pressure_mmhg:.0f} mmHg"
+    assert f"the recording ends at {minutes_seconds(hold.t_release_s)} into the recording" in (
+        cut.details
+    )
+    assert any(d.startswith("released at ") for d in loaded.details)
 
 
 def test_a_step_and_the_drift_carry_their_time_size_and_rate():
