@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from app import commands as service_commands
+from app.audit import commands as audit_commands
 from app.backup import commands as backup_commands
 from app.identity import commands as user_commands
 from estimator import cli as estimator_cli
@@ -28,6 +29,7 @@ COMMAND_MODULES = (
     service_commands,
     worker_commands,
     backup_commands,
+    audit_commands,
 )
 
 EXIT_USAGE = 2

@@ -45,12 +45,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def migrate_command(_args: argparse.Namespace) -> int:
     from app.core.config import get_settings
-    from app.core.migrate import ensure_sqlite_directory, upgrade_database
+    from app.core.migrate import migrate_settings
 
     settings = get_settings()
-    ensure_sqlite_directory(settings.database_url)
-    upgrade_database(settings.database_url)
+    role = migrate_settings(settings)
     print("database schema is up to date")
+    if role is not None:
+        print(f"the runtime role {role} may read and add to the audit trail, never change it")
+    elif not settings.is_sqlite:
+        print(
+            "note: the service and the migrations use one database role, so that role owns "
+            "the audit trail; set CHAMBERLAB_MIGRATION_DATABASE_URL to an owner role"
+        )
     return 0
 
 

@@ -16,6 +16,7 @@ from starlette.exceptions import HTTPException
 
 from app.analysis.api import recording_router as recording_runs_router
 from app.analysis.api import router as analysis_router
+from app.audit.chain import use_audit_key
 from app.audit_log.api import router as audit_router
 from app.core.config import Settings, get_settings
 from app.core.errors import AuthenticationError, DomainError
@@ -183,6 +184,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     app.state.settings = settings or get_settings()
+    use_audit_key(app.state.settings)
     app.state.job_kinds = JOB_KINDS  # what the dispatcher runs (app_dispatcher)
     app.state.upload_slots = UploadSlots(app.state.settings.upload_concurrency)
     for router in ROUTERS:

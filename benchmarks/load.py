@@ -64,6 +64,7 @@ from benchmarks.seed_service import SeedSize, seed
 from benchmarks.service import FIFTEEN_MINUTES, percentile
 from tests.service.accounts import TEST_PASSWORD, add_user
 from tests.service.worker_process import WorkerProcess
+from tests.support.keys import TEST_AUDIT_KEY, TEST_SECRET_KEY
 from tests.support.services import (
     create_scratch_database,
     drop_scratch_database,
@@ -509,6 +510,8 @@ def service_env(database_url: str, data_dir: str, prefix: str) -> dict[str, str]
         "CHAMBERLAB_DATA_DIR": data_dir,
         "CHAMBERLAB_QUEUE_PREFIX": prefix,
         "CHAMBERLAB_SEED_DEMO": "false",
+        "CHAMBERLAB_SECRET_KEY": TEST_SECRET_KEY,
+        "CHAMBERLAB_AUDIT_KEY": TEST_AUDIT_KEY,
     }
 
 

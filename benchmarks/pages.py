@@ -40,7 +40,10 @@ from app.visits.models import Visit
 from benchmarks.seed_service import SeedSize, seed
 from benchmarks.service import FIFTEEN_MINUTES, latencies_ms, percentile
 from tests.service.accounts import add_user, log_in
+from tests.support.keys import install_test_keys
 from tests.support.services import create_scratch_database, drop_scratch_database, ensure_postgres
+
+install_test_keys()  # a database other than the embedded SQLite needs its own keys
 
 TARGET_P95_MS = 100.0
 PAGE_SIZE = 50

@@ -45,6 +45,7 @@ from benchmarks.seed_service import SeedSize, seed
 from estimator.synthetic import DemoParameters
 from tests.service.accounts import add_user, log_in
 from tests.service.worker_process import WorkerProcess
+from tests.support.keys import install_test_keys
 from tests.support.services import (
     create_scratch_database,
     drop_scratch_database,
@@ -52,6 +53,8 @@ from tests.support.services import (
     ensure_redis,
     redis_url,
 )
+
+install_test_keys()  # a database other than the embedded SQLite needs its own keys
 
 REDIS_DB = 2
 # 150 s lead + three 250-s cycles (50, 80, 100 mmHg held 180 s) = 15 minutes.

@@ -6,13 +6,18 @@ from alembic import context
 from sqlalchemy import create_engine, pool
 
 from app.core.config import get_settings
+from app.core.migrate import runtime_role_of
 from app.tables import schema
 
 target_metadata = schema()  # every table, so that autogenerate sees the whole schema
 
 
 def database_url() -> str:
-    return context.config.attributes.get("database_url") or get_settings().database_url
+    return context.config.attributes.get("database_url") or get_settings().migration_url
+
+
+if "runtime_role" not in context.config.attributes:  # the plain `alembic` command
+    context.config.attributes["runtime_role"] = runtime_role_of(get_settings().database_url)
 
 
 def run_migrations_offline() -> None:

@@ -10,6 +10,10 @@ import os
 
 from hypothesis import HealthCheck, settings
 
+from tests.support.keys import install_test_keys
+
+install_test_keys()
+
 settings.register_profile(
     "ci",
     derandomize=True,

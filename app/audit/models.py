@@ -1,4 +1,5 @@
-"""An audit event. Rows are only ever inserted; the database refuses updates and deletes."""
+"""An audit event. Rows are only ever inserted; the database refuses updates, deletes and
+truncation, and each row carries the link of a hash chain (app/audit/chain.py)."""
 
 from __future__ import annotations
 
@@ -43,3 +44,7 @@ class AuditEvent(Base):
     old: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     new: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     detail: Mapped[str | None] = mapped_column(Text)
+    # HMAC-SHA256 (hex) of the previous row's digest and this row's content. Empty only on
+    # rows written before the chain began.
+    prev_digest: Mapped[str | None] = mapped_column(String(64))
+    digest: Mapped[str | None] = mapped_column(String(64))

@@ -11,6 +11,7 @@ from typing import Any, Protocol
 from sqlalchemy import Select, insert, select
 from sqlalchemy.orm import Session
 
+from app.audit.chain import seal_rows
 from app.audit.models import AuditEvent
 from app.core.db import count_rows, utcnow
 
@@ -88,6 +89,8 @@ def record_views(
         for entity_id, patient_id in shown
     ]
     if rows:
+        session.flush()  # pending rows join the chain first, so that these link after them
+        seal_rows(session.connection(), rows)
         session.execute(insert(AuditEvent), rows)
 
 

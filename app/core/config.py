@@ -1,7 +1,8 @@
 """Service settings, read from ``CHAMBERLAB_*`` environment variables.
 
 The defaults describe the embedded mode: SQLite under ``./var/``, jobs run in
-the web process, no Redis. Production refuses the embedded secret key.
+the web process, no Redis. Anything but the embedded SQLite database refuses the
+embedded secret key and needs an audit key of its own; production refuses weak ones.
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from typing import Any, Literal
 from pydantic import Field, SecretStr, ValidationError, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from app.core.entropy import estimated_entropy_bits
 from app.core.errors import ConfigurationError
 from app.core.validation import validation_problems
 
 EMBEDDED_SECRET_KEY = "chamberlab-embedded-default-secret-not-for-production"
 MIN_PRODUCTION_SECRET_LENGTH = 32
+MIN_PRODUCTION_SECRET_BITS = 128
 
 
 class Settings(BaseSettings):
@@ -40,21 +43,44 @@ class Settings(BaseSettings):
     seed_demo: bool = True
     # After every succeeded analysis: nothing, a check against the model, or a calibration.
     auto_simulation: Literal["off", "check", "calibration"] = "off"
+    # The owner role's URL for `chamberlab migrate` (default: database_url, one role for both).
+    migration_database_url: str | None = None
+    # HMAC key of the audit trail's hash chain; kept apart from the database and the secret key.
+    audit_key: SecretStr | None = None
+    # Key of `chamberlab backup --encrypt` and of restoring an encrypted backup.
+    backup_key: SecretStr | None = None
 
     @model_validator(mode="after")
     def _refuse_weak_production_secret(self) -> Settings:
+        secret = self.secret_key.get_secret_value()
+        shared = self.env == "production" or not self.is_sqlite
+        if secret == EMBEDDED_SECRET_KEY and shared:
+            raise ValueError(
+                "CHAMBERLAB_SECRET_KEY is the embedded default; only the embedded SQLite "
+                "database may use it (this one needs its own secret)"
+            )
+        audit_key = None if self.audit_key is None else self.audit_key.get_secret_value()
+        if audit_key is None and shared:
+            raise ValueError(
+                "CHAMBERLAB_AUDIT_KEY is not set; only the embedded SQLite database may do without"
+            )
+        if audit_key is not None and audit_key == secret:
+            raise ValueError("CHAMBERLAB_AUDIT_KEY must not be the same as CHAMBERLAB_SECRET_KEY")
         if self.env != "production":
             return self
-        secret = self.secret_key.get_secret_value()
-        if secret == EMBEDDED_SECRET_KEY:
-            raise ValueError(
-                "CHAMBERLAB_SECRET_KEY is the embedded default; production needs its own secret"
-            )
         if len(secret) < MIN_PRODUCTION_SECRET_LENGTH:
             raise ValueError(
                 f"CHAMBERLAB_SECRET_KEY must be at least {MIN_PRODUCTION_SECRET_LENGTH} "
                 "characters in production"
             )
+        for name, value in (("SECRET_KEY", secret), ("AUDIT_KEY", audit_key or "")):
+            if estimated_entropy_bits(value) < MIN_PRODUCTION_SECRET_BITS:
+                raise ValueError(
+                    f"CHAMBERLAB_{name} is too predictable for production (an estimated "
+                    f"{estimated_entropy_bits(value):.0f} bits of randomness, at least "
+                    f"{MIN_PRODUCTION_SECRET_BITS} needed): generate one with "
+                    '`python3 -c "import secrets; print(secrets.token_urlsafe(48))"`'
+                )
         return self
 
     @property
@@ -64,6 +90,10 @@ class Settings(BaseSettings):
     @property
     def is_sqlite(self) -> bool:
         return self.database_url.startswith("sqlite")
+
+    @property
+    def migration_url(self) -> str:
+        return self.migration_database_url or self.database_url
 
     @property
     def seeds_demo_clinic(self) -> bool:

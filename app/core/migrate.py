@@ -35,19 +35,42 @@ def current_revisions(database_url: str) -> set[str]:
         engine.dispose()
 
 
-def alembic_config(database_url: str) -> Config:
-    """An Alembic configuration for ``database_url``, independent of the working directory."""
-    config = Config(attributes={"database_url": database_url})
+def runtime_role_of(database_url: str) -> str | None:
+    """The PostgreSQL role the service connects as (None on SQLite, or when the URL names none)."""
+    url = make_url(database_url)
+    return None if url.get_backend_name() == "sqlite" else url.username
+
+
+def alembic_config(database_url: str, *, runtime_role: str | None = None) -> Config:
+    """An Alembic configuration for ``database_url``, independent of the working directory;
+    ``runtime_role`` is granted what the service needs (see migration 0005)."""
+    config = Config(attributes={"database_url": database_url, "runtime_role": runtime_role})
     config.set_main_option("script_location", str(MIGRATIONS_DIR))
     return config
 
 
-def upgrade_database(database_url: str, revision: str = "head") -> None:
-    command.upgrade(alembic_config(database_url), revision)
+def upgrade_database(
+    database_url: str, revision: str = "head", *, runtime_role: str | None = None
+) -> None:
+    command.upgrade(alembic_config(database_url, runtime_role=runtime_role), revision)
 
 
-def downgrade_database(database_url: str, revision: str = "base") -> None:
-    command.downgrade(alembic_config(database_url), revision)
+def downgrade_database(
+    database_url: str, revision: str = "base", *, runtime_role: str | None = None
+) -> None:
+    command.downgrade(alembic_config(database_url, runtime_role=runtime_role), revision)
+
+
+def migrate_settings(settings: Settings) -> str | None:
+    """``chamberlab migrate``: upgrade as the owner role, granting the runtime role its rights.
+
+    The runtime role when it differs from the owner's, else None (nothing was granted).
+    """
+    role = runtime_role_of(settings.database_url)
+    owner = runtime_role_of(settings.migration_url)
+    ensure_sqlite_directory(settings.migration_url)
+    upgrade_database(settings.migration_url, runtime_role=role)
+    return role if role is not None and role != owner else None
 
 
 def ensure_schema_current(database_url: str) -> None:

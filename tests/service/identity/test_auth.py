@@ -9,13 +9,13 @@ from fastapi.testclient import TestClient
 from sqlalchemy import select, update
 
 from app.audit.models import AuditEvent
-from app.core.config import EMBEDDED_SECRET_KEY
 from app.core.db import session_factory, utcnow
 from app.core.security import token_digest
 from app.identity.deps import SESSION_COOKIE
 from app.identity.models import User, UserSession
 from app.identity.roles import Role
 from tests.service.accounts import TEST_PASSWORD, add_user
+from tests.support.keys import TEST_SECRET_KEY
 
 LOGIN = "/api/v1/auth/login"
 ME = "/api/v1/auth/me"
@@ -30,8 +30,8 @@ def bearer(token: str) -> dict[str, str]:
 
 
 def digest(token: str) -> str:
-    """The stored form of a token under the test apps' (embedded) secret key."""
-    return token_digest(token, EMBEDDED_SECRET_KEY)
+    """The stored form of a token under the test apps' secret key."""
+    return token_digest(token, TEST_SECRET_KEY)
 
 
 def audit_actions(database_url: str, user_id: int) -> list[str]:
