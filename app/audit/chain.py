@@ -176,29 +176,34 @@ class ChainReport:
 
 
 def verify_chain(connection: Connection, key: bytes) -> ChainReport:
-    """Walk every audit row in id order; stop at the first that does not link or match."""
+    """Walk every audit row of the database in id order (see ``verify_rows``)."""
     columns = [AuditEvent.id, AuditEvent.prev_digest, AuditEvent.digest] + [
         getattr(AuditEvent, name) for name in CONTENT_COLUMNS
     ]
     rows = connection.execution_options(yield_per=1000).execute(
         select(*columns).order_by(AuditEvent.id)
     )
+    return verify_rows((dict(row) for row in rows.mappings()), key)
+
+
+def verify_rows(rows: Iterable[Mapping[str, Any]], key: bytes) -> ChainReport:
+    """Walk audit rows in id order; stop at the first that does not link or match."""
     checked = before_chain = 0
     prev: str | None = None
-    for row in rows.mappings():
-        if row["digest"] is None and prev is None:
+    for row in rows:
+        if row.get("digest") is None and prev is None:
             before_chain += 1
             continue
         expected_prev = prev or GENESIS
         problem = None
-        if row["digest"] is None:
+        if row.get("digest") is None:
             problem = "it carries no digest: it was written around the chain"
-        elif row["prev_digest"] != expected_prev:
+        elif row.get("prev_digest") != expected_prev:
             problem = (
                 "its link does not match the digest of the row before it: a row before it "
                 "was removed, changed or inserted"
             )
-        elif not hmac.compare_digest(row["digest"], row_digest(key, expected_prev, dict(row))):
+        elif not hmac.compare_digest(row["digest"], row_digest(key, expected_prev, row)):
             problem = (
                 "its content does not match its digest: it was changed after it was written "
                 "(or CHAMBERLAB_AUDIT_KEY is not the key it was written with)"

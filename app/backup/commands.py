@@ -18,6 +18,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "files its recordings name, with a manifest of the schema revision and checksums.",
     )
     backup.add_argument("--out", type=Path, required=True, help="a new or empty directory")
+    backup.add_argument(
+        "--encrypt",
+        action="store_true",
+        help="encrypt every table and raw file with the key in CHAMBERLAB_BACKUP_KEY "
+        "(AES-256-GCM, key derived by scrypt); restore then needs the same key",
+    )
     backup.set_defaults(handler=backup_command)
 
     restore = subparsers.add_parser(
@@ -37,13 +43,14 @@ def backup_command(args: argparse.Namespace) -> int:
     from app.core.config import get_settings
 
     try:
-        manifest = make_backup(get_settings(), args.out)
+        manifest = make_backup(get_settings(), args.out, encrypt=args.encrypt)
     except OSError as error:  # a disk that cannot be read or written is the operator's to fix
         raise BackupError(f"the backup could not be written: {error}") from error
     rows = sum(manifest.tables.values())
     print(
         f"backup written to {args.out}: {rows} rows in {len(manifest.tables)} tables, "
         f"{len(manifest.raw_files)} raw files, schema revision {manifest.alembic_revision}"
+        + (", encrypted" if manifest.encryption else "")
     )
     return 0
 

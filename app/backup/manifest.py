@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
+
+from app.backup.private_files import open_private
 
 MANIFEST_NAME = "manifest.json"
 FORMAT = "chamberlab-backup"
-FORMAT_VERSION = 1
+# 2: each table's sha256, the encryption's parameters and the manifest's signature.
+FORMAT_VERSION = 2
 
 
 class BackupError(Exception):
@@ -17,19 +23,41 @@ class BackupError(Exception):
 
 @dataclass(frozen=True)
 class Manifest:
-    """The schema revision, the rows per table and the sha256 of every raw file by key."""
+    """The schema revision, the rows and the sha256 of each table, the sha256 of every raw
+    file by key, how the files are encrypted (None: not), and the HMAC of all of it under
+    the audit key (``signature``), so that whoever edits a table cannot fix up its digest."""
 
     alembic_revision: str
     created_at: str
     source_dialect: str
     tables: dict[str, int]
     raw_files: dict[str, str]
+    table_sha256: dict[str, str] = field(default_factory=dict)
+    encryption: dict[str, str] | None = None
+    signature: str = ""
     format: str = FORMAT
     format_version: int = FORMAT_VERSION
 
+    def _signed_text(self) -> bytes:
+        values: dict[str, Any] = asdict(self)
+        values.pop("signature")
+        return json.dumps(values, sort_keys=True, separators=(",", ":")).encode("utf-8")
+
+    def signed(self, key: bytes) -> Manifest:
+        digest = hmac.new(key, self._signed_text(), hashlib.sha256).hexdigest()
+        return replace(self, signature=digest)
+
+    def check_signature(self, key: bytes) -> None:
+        if not hmac.compare_digest(self.signed(key).signature, self.signature):
+            raise BackupError(
+                "the backup's manifest does not match its signature: the manifest was changed, "
+                "or the backup was made under another CHAMBERLAB_AUDIT_KEY"
+            )
+
     def write(self, directory: Path) -> None:
         text = json.dumps(asdict(self), indent=2, sort_keys=True)
-        (directory / MANIFEST_NAME).write_text(text + "\n", encoding="utf-8")
+        with open_private(directory / MANIFEST_NAME) as handle:
+            handle.write((text + "\n").encode("utf-8"))
 
     @classmethod
     def read(cls, directory: Path) -> Manifest:

@@ -11,6 +11,7 @@ left out of the line) and a stored JSON ``null`` (the key is there, None).
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Iterator
 from datetime import date, datetime
@@ -20,6 +21,7 @@ from typing import Any
 
 from sqlalchemy import JSON, Connection, Date, DateTime, Table, select
 
+from app.backup.codec import Codec
 from app.backup.manifest import BackupError
 
 TABLES_DIR = "tables"
@@ -27,8 +29,13 @@ INSERT_CHUNK = 500
 SQL_NULL_SUFFIX = "__is_sql_null"
 
 
+def table_name(table: Table) -> str:
+    """The table's file, relative to the backup directory."""
+    return f"{TABLES_DIR}/{table.name}.jsonl"
+
+
 def table_path(directory: Path, table: Table) -> Path:
-    return directory / TABLES_DIR / f"{table.name}.jsonl"
+    return directory / table_name(table)
 
 
 def _temporal_kind(table: Table, name: str) -> type[datetime] | type[date] | None:
@@ -73,43 +80,76 @@ def decode_row(table: Table, line: str) -> dict[str, Any]:
     return values
 
 
-def dump_table(connection: Connection, table: Table, directory: Path) -> int:
-    """Write every row of ``table`` (in primary-key order); how many."""
-    path = table_path(directory, table)
-    path.parent.mkdir(parents=True, exist_ok=True)
+def dump_table(
+    connection: Connection, table: Table, directory: Path, codec: Codec
+) -> tuple[int, str]:
+    """Write every row of ``table`` (in primary-key order); how many, and the sha256 of the
+    rows file as written before any encryption."""
+    digest = hashlib.sha256()
     count = 0
-    with open(path, "w", encoding="utf-8") as handle:
+
+    def lines() -> Iterator[bytes]:
+        nonlocal count
         flags = [
             table.c[name].is_(None).label(name + SQL_NULL_SUFFIX) for name in json_columns(table)
         ]
         query = select(table, *flags).order_by(*table.primary_key.columns)
         for row in connection.execute(query).mappings():
-            handle.write(encode_row(dict(row)) + "\n")
+            line = (encode_row(dict(row)) + "\n").encode("utf-8")
+            digest.update(line)
             count += 1
-    return count
+            yield line
+
+    codec.write(table_path(directory, table), table_name(table), lines())
+    return count, digest.hexdigest()
 
 
-def read_table(table: Table, directory: Path) -> Iterator[dict[str, Any]]:
-    path = table_path(directory, table)
+def table_digest(table: Table, directory: Path, codec: Codec) -> str:
+    """The sha256 of the table's rows file as the backup holds it (decrypted)."""
+    digest = hashlib.sha256()
+    for chunk in _chunks(table, directory, codec):
+        digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _chunks(table: Table, directory: Path, codec: Codec) -> Iterator[bytes]:
     try:
-        with open(path, encoding="utf-8") as handle:
-            for number, line in enumerate(handle, start=1):
-                try:
-                    yield decode_row(table, line)
-                except ValueError as error:
-                    raise BackupError(f"{path} line {number} is not a valid row: {error}") from None
+        yield from codec.read(table_path(directory, table), table_name(table))
     except FileNotFoundError:
         raise BackupError(f"the backup has no rows file for table {table.name}") from None
 
 
-def load_table(connection: Connection, table: Table, directory: Path) -> int:
+def read_table(table: Table, directory: Path, codec: Codec) -> Iterator[dict[str, Any]]:
+    path = table_path(directory, table)
+    pending = b""
+    number = 0
+    for chunk in _chunks(table, directory, codec):
+        pending += chunk
+        *complete, pending = pending.split(b"\n")
+        for line in complete:
+            number += 1
+            yield _decoded(table, path, number, line)
+    if pending:
+        yield _decoded(table, path, number + 1, pending)
+
+
+def _decoded(table: Table, path: Path, number: int, line: bytes) -> dict[str, Any]:
+    try:
+        return decode_row(table, line.decode("utf-8"))
+    except ValueError as error:
+        raise BackupError(f"{path} line {number} is not a valid row: {error}") from None
+
+
+def load_table(connection: Connection, table: Table, directory: Path, codec: Codec) -> int:
     """Insert the backup's rows of ``table``; how many.
 
     Consecutive rows with the same columns go in one statement; a row that
     leaves a column out gets SQL NULL there, as it had.
     """
     count = 0
-    for _, same_columns in groupby(read_table(table, directory), key=lambda row: sorted(row)):
+    for _, same_columns in groupby(
+        read_table(table, directory, codec), key=lambda row: sorted(row)
+    ):
         batch = list(same_columns)
         for start in range(0, len(batch), INSERT_CHUNK):
             connection.execute(table.insert(), batch[start : start + INSERT_CHUNK])

@@ -3,18 +3,22 @@
 The rows come from one consistent snapshot: on PostgreSQL a repeatable-read
 read-only transaction, on SQLite a copy made with SQLite's online backup API.
 The raw files are those the snapshot's recordings name, each checked against
-the sha256 in its row and listed with it in the manifest. A restore checks
-everything first (manifest, schema revision, every file's checksum, row
-counts, an empty target), then writes the files and inserts all rows in one
-transaction; if that fails, the files it wrote are removed again.
+the sha256 in its row and listed with it in the manifest, beside each table's
+sha256; the manifest is signed with the audit key. A restore checks everything
+first (the signature, schema revision, every table's and file's checksum, row
+counts, the audit rows' hash chain, an empty target), then writes the files and
+inserts all rows in one transaction, as the owner role; if that fails, the files
+it wrote are removed again.
 """
 
 from __future__ import annotations
 
 import sqlite3
 import tempfile
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import asdict
 from pathlib import Path
 
 from sqlalchemy import (
@@ -30,12 +34,15 @@ from sqlalchemy import (
 )
 from sqlalchemy.engine import make_url
 
+from app.audit.chain import audit_key, verify_rows
+from app.backup.codec import Codec, Encrypted, EncryptionParameters, Plain
 from app.backup.manifest import BackupError, Manifest
-from app.backup.rows import dump_table, load_table, read_table
+from app.backup.private_files import private_directory
+from app.backup.rows import dump_table, load_table, read_table, table_digest
 from app.core.config import Settings
 from app.core.db import utcnow
-from app.core.migrate import current_revisions, head_revision, upgrade_database
-from app.recordings.storage import RawFileStore, StoredFileError, sha256_hex
+from app.core.migrate import current_revisions, head_revision, runtime_role_of, upgrade_database
+from app.recordings.storage import RAW_SUBDIR, RawFileStore, StoredFileError, sha256_hex
 from app.tables import schema
 
 ALEMBIC_TABLE = "alembic_version"
@@ -93,74 +100,119 @@ def refuse_unless_empty_directory(directory: Path, what: str) -> None:
         raise BackupError(f"{what} {directory} is not empty; give a new or empty directory")
 
 
-def make_backup(settings: Settings, out: Path) -> Manifest:
+def backup_codec(settings: Settings, *, encrypt: bool) -> Codec:
+    if not encrypt:
+        return Plain()
+    if settings.backup_key is None:
+        raise BackupError("--encrypt needs the key in CHAMBERLAB_BACKUP_KEY")
+    return Encrypted.new(settings.backup_key.get_secret_value())
+
+
+def make_backup(settings: Settings, out: Path, *, encrypt: bool = False) -> Manifest:
     """Write a backup of the configured database and data directory into ``out``."""
     refuse_unless_empty_directory(out, "the backup directory")
+    codec = backup_codec(settings, encrypt=encrypt)
     revision = head_revision(settings.database_url)
     if current_revisions(settings.database_url) != {revision}:
         raise BackupError(f"the database is not at revision {revision}: run `chamberlab migrate`")
-    out.mkdir(parents=True, exist_ok=True)
+    private_directory(out)
     store = RawFileStore(settings.data_dir)
-    copies = RawFileStore(out)
     with snapshot(settings.database_url) as connection:
         refuse_unknown_tables(connection)
-        counts = {table.name: dump_table(connection, table, out) for table in tables()}
+        dumped = {table.name: dump_table(connection, table, out, codec) for table in tables()}
         files = connection.execute(
             select(recordings_table().c.storage_key, recordings_table().c.sha256)
         ).all()
     checksums: dict[str, str] = {}
     for storage_key, sha256 in files:
         try:
-            copies.put(storage_key, store.read(storage_key, sha256=sha256))
+            data = store.read(storage_key, sha256=sha256)
         except StoredFileError as error:
             raise BackupError(f"the backup would not be faithful: {error}") from None
+        codec.write(out / RAW_SUBDIR / storage_key, raw_name(storage_key), iter([data]))
         checksums[storage_key] = sha256
     manifest = Manifest(
         alembic_revision=revision,
         created_at=utcnow().isoformat(),
         source_dialect=make_url(settings.database_url).get_backend_name(),
-        tables=counts,
+        tables={name: count for name, (count, _) in dumped.items()},
         raw_files=checksums,
-    )
+        table_sha256={name: digest for name, (_, digest) in dumped.items()},
+        encryption=asdict(codec.parameters) if isinstance(codec, Encrypted) else None,
+    ).signed(audit_key(settings))
     manifest.write(out)
     return manifest
 
 
-def check_backup(source: Path, manifest: Manifest, revision: str) -> dict[str, bytes]:
+def raw_name(storage_key: str) -> str:
+    """A raw file's name in the backup (what its encryption authenticates)."""
+    return f"{RAW_SUBDIR}/{uuid.UUID(storage_key)}"
+
+
+def check_backup(
+    source: Path, manifest: Manifest, revision: str, codec: Codec, key: bytes
+) -> dict[str, bytes]:
     """Everything about the backup that can be checked before writing; its raw files by key."""
+    manifest.check_signature(key)
     if manifest.alembic_revision != revision:
         raise BackupError(
             f"the backup is of schema revision {manifest.alembic_revision}, this release is at "
             f"{revision}: restore it with the release that made it, then migrate"
         )
     known = {table.name for table in tables()}
-    if set(manifest.tables) != known:
+    if set(manifest.tables) != known or set(manifest.table_sha256) != known:
         raise BackupError(f"the backup's tables {sorted(manifest.tables)} are not {sorted(known)}")
     for table in tables():
-        rows = sum(1 for _ in read_table(table, source))
+        if table_digest(table, source, codec) != manifest.table_sha256[table.name]:
+            raise BackupError(
+                f"table {table.name} in the backup was changed since it was made "
+                "(its sha256 does not match the manifest's)"
+            )
+        rows = sum(1 for _ in read_table(table, source, codec))
         if rows != manifest.tables[table.name]:
             raise BackupError(
                 f"table {table.name} has {rows} rows in the backup, the manifest says "
                 f"{manifest.tables[table.name]}"
             )
-    named = {row["storage_key"]: row["sha256"] for row in read_table(recordings_table(), source)}
+    chain = verify_rows(read_table(audit_table(), source, codec), key)
+    if not chain.intact:
+        raise BackupError(
+            f"the backup's audit trail is broken at row {chain.broken_at}: {chain.problem}"
+        )
+    recordings = read_table(recordings_table(), source, codec)
+    named = {row["storage_key"]: row["sha256"] for row in recordings}
     if named != manifest.raw_files:
         raise BackupError("the recordings' checksums do not match the manifest's raw files")
     files: dict[str, bytes] = {}
-    copies = RawFileStore(source)
     for storage_key, sha256 in manifest.raw_files.items():
-        data = _read_copy(copies, storage_key)
+        data = _read_copy(source, storage_key, codec)
         if sha256_hex(data) != sha256:
             raise BackupError(f"raw file {storage_key} in the backup does not match its sha256")
         files[storage_key] = data
     return files
 
 
-def _read_copy(copies: RawFileStore, storage_key: str) -> bytes:
+def audit_table() -> Table:
+    return schema().tables["audit_event"]
+
+
+def _read_copy(source: Path, storage_key: str, codec: Codec) -> bytes:
     try:
-        return copies.path_for(storage_key).read_bytes()
+        path = source / raw_name(storage_key)
+        return b"".join(codec.read(path, raw_name(storage_key)))
     except FileNotFoundError:
         raise BackupError(f"raw file {storage_key} is missing from the backup") from None
+
+
+def restore_codec(settings: Settings, manifest: Manifest) -> Codec:
+    if manifest.encryption is None:
+        return Plain()
+    passphrase = None if settings.backup_key is None else settings.backup_key.get_secret_value()
+    try:
+        parameters = EncryptionParameters(**manifest.encryption)
+    except TypeError as error:
+        raise BackupError(f"the manifest's encryption is incomplete: {error}") from None
+    return Encrypted.for_backup(passphrase, parameters)
 
 
 def refuse_unless_empty_database(connection: Connection) -> None:
@@ -175,23 +227,27 @@ def refuse_unless_empty_database(connection: Connection) -> None:
 def restore_backup(settings: Settings, source: Path) -> Manifest:
     """Restore the backup in ``source`` into the configured (empty) database and data directory."""
     manifest = Manifest.read(source)
-    revision = head_revision(settings.database_url)
-    files = check_backup(source, manifest, revision)
+    # As the owner role: it builds the schema and sets the id sequences.
+    database_url = settings.migration_url
+    revision = head_revision(database_url)
+    codec = restore_codec(settings, manifest)
+    files = check_backup(source, manifest, revision, codec, audit_key(settings))
     store = RawFileStore(settings.data_dir)
     refuse_unless_empty_directory(store.root, "the raw-file store")
-    current = current_revisions(settings.database_url)
+    current = current_revisions(database_url)
     if current and current != {revision}:
         raise BackupError(f"the target database is at revision {', '.join(sorted(current))}")
     if not current:
-        upgrade_database(settings.database_url, revision)
-    engine = create_engine(settings.database_url, poolclass=pool.NullPool)
+        runtime_role = runtime_role_of(settings.database_url)
+        upgrade_database(database_url, revision, runtime_role=runtime_role)
+    engine = create_engine(database_url, poolclass=pool.NullPool)
     try:
         with engine.begin() as connection:
             refuse_unless_empty_database(connection)
             written = _write_files(store, files)
             try:
                 for table in tables():
-                    load_table(connection, table, source)
+                    load_table(connection, table, source, codec)
                 _reset_sequences(connection)
             except BaseException:
                 for storage_key in written:
