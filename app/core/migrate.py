@@ -91,10 +91,10 @@ def ensure_schema_current(database_url: str) -> None:
 
 
 def ensure_sqlite_directory(database_url: str) -> None:
-    """Create the directory of a SQLite database file (nothing for other databases)."""
+    """Create the directory of a SQLite database file, owner-only (nothing for other databases)."""
     url = make_url(database_url)
     if url.get_backend_name() == "sqlite" and url.database and url.database != ":memory:":
-        Path(url.database).parent.mkdir(parents=True, exist_ok=True)
+        Path(url.database).parent.mkdir(mode=0o700, parents=True, exist_ok=True)
 
 
 def prepare_database(settings: Settings) -> None:

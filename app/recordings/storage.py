@@ -23,6 +23,9 @@ from app.core.errors import DomainError
 
 RAW_SUBDIR = "raw"
 TEMP_SUFFIX = ".partial"
+# Raw recordings are patient data: readable by the service's own user only.
+FILE_MODE = 0o600
+DIRECTORY_MODE = 0o700
 
 
 class StoredFileError(Exception):
@@ -108,10 +111,12 @@ class RawFileStore:
 
     def _write_durably(self, final: Path, data: bytes) -> None:
         """Temporary name, fsync, rename, fsync of the directory: all or nothing on disk."""
-        self.root.mkdir(parents=True, exist_ok=True)
+        self.root.parent.mkdir(mode=DIRECTORY_MODE, parents=True, exist_ok=True)
+        self.root.mkdir(mode=DIRECTORY_MODE, exist_ok=True)
         temp = final.with_name(final.name + TEMP_SUFFIX)
         try:
-            with open(temp, "xb") as handle:
+            descriptor = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, FILE_MODE)
+            with os.fdopen(descriptor, "wb") as handle:
                 handle.write(data)
                 handle.flush()
                 os.fsync(handle.fileno())

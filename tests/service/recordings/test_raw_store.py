@@ -63,3 +63,27 @@ def test_only_old_unreferenced_files_and_partial_writes_are_removed(tmp_path: Pa
     assert store.remove_unreferenced({kept.storage_key}, older_than_s=3600) == 0  # all fresh
     assert store.remove_unreferenced({kept.storage_key}, older_than_s=0) == 2
     assert sorted(p.name for p in (tmp_path / "raw").iterdir()) == [kept.storage_key]
+
+
+def test_files_and_directories_are_owner_only_whatever_the_umask(tmp_path: Path) -> None:
+    import os
+
+    previous = os.umask(0o002)  # a permissive umask: group and others may read by default
+    try:
+        data_dir = tmp_path / "var" / "data"
+        store = RawFileStore(data_dir)
+        saved = store.save(b"time_s,circumference_mm\n0,500\n")
+        store.put(str(uuid.uuid4()), b"restored bytes")
+    finally:
+        os.umask(previous)
+    assert data_dir.stat().st_mode & 0o777 == 0o700
+    assert (data_dir / "raw").stat().st_mode & 0o777 == 0o700
+    assert store.path_for(saved.storage_key).stat().st_mode & 0o777 == 0o600
+    assert {p.stat().st_mode & 0o777 for p in (data_dir / "raw").iterdir()} == {0o600}
+
+
+def test_the_embedded_database_directory_is_owner_only(tmp_path: Path) -> None:
+    from app.core.migrate import ensure_sqlite_directory
+
+    ensure_sqlite_directory(f"sqlite:///{tmp_path / 'var' / 'chamberlab.db'}")
+    assert (tmp_path / "var").stat().st_mode & 0o777 == 0o700
