@@ -21,6 +21,7 @@ ACTIONS = (
     "logout",
     "login_failed",
     "download",
+    "refused",
 )
 ACTION_VALUES = ", ".join(f"'{action}'" for action in ACTIONS)
 

@@ -59,13 +59,18 @@ def new_study_code() -> str:
 
 
 def _ensure_unique(session: Session, fields: dict[str, Any], *, exclude_id: int | None = None):
-    for column in (Patient.study_code, Patient.hospital_number):
-        value = fields.get(column.key)
+    # Study codes are one code whatever their case (the unique index is on lower(study_code)).
+    checks = (
+        ("study_code", func.lower(Patient.study_code), str.lower, " (in any case)"),
+        ("hospital_number", Patient.hospital_number, str, ""),
+    )
+    for name, column, normal, note in checks:
+        value = fields.get(name)
         if value is None:
             continue
-        query = select(Patient.id).where(column == value, Patient.id != (exclude_id or 0))
+        query = select(Patient.id).where(column == normal(value), Patient.id != (exclude_id or 0))
         if session.scalar(query) is not None:
-            raise ConflictError(f"another patient already has this {column.key.replace('_', ' ')}")
+            raise ConflictError(f"another patient already has this {name.replace('_', ' ')}{note}")
 
 
 def create_patient(*, session: Session, data: PatientCreate, actor: User) -> Patient:
@@ -144,7 +149,7 @@ def patient_id_for(*, session: Session, term: str) -> int | None:
     keeps its id, and must stay searchable.
     """
     term = term.strip()
-    by_code = select(Patient.id).where(func.upper(Patient.study_code) == term.upper())
+    by_code = select(Patient.id).where(func.lower(Patient.study_code) == term.lower())
     found = session.scalar(by_code)
     if found is None and term.isdigit() and int(term) <= MAX_ID:
         return int(term)
