@@ -18,6 +18,7 @@ from app.analysis.api import recording_router as recording_runs_router
 from app.analysis.api import router as analysis_router
 from app.audit.chain import use_audit_key
 from app.audit_log.api import router as audit_router
+from app.audit_log.refusals import audit_refusal
 from app.core.config import Settings, get_settings
 from app.core.errors import AuthenticationError, DomainError
 from app.core.schemas import ErrorBody
@@ -73,6 +74,7 @@ def error_body(code: str, message: str) -> dict[str, str]:
 
 async def domain_error(request: Request, error: Exception) -> Response:
     assert isinstance(error, DomainError)
+    await audit_refusal(request, error)
     if is_page_request(request):
         return error_page(request, error.status_code, error.message)
     headers = {"WWW-Authenticate": "Bearer"} if isinstance(error, AuthenticationError) else None

@@ -65,6 +65,32 @@ def record_event(
     return event
 
 
+def record_read(
+    session: Session,
+    *,
+    actor: Actor | None,
+    entity_type: str,
+    route: str,
+    filters: Iterable[str] = (),
+    patient_id: int | None = None,
+    action: str = "view",
+) -> AuditEvent:
+    """One row for a read of a list that is not patient records (the audit log, the users)
+    or for a refused request: the route and the names of the filters used, never their
+    values (a search term may be a name)."""
+    used = sorted(filters)
+    detail = route + (f" filtered by {', '.join(used)}" if used else "")
+    return record_event(
+        session,
+        actor=actor,
+        action=action,
+        entity_type=entity_type,
+        entity_id=None,
+        patient_id=patient_id,
+        detail=detail,
+    )
+
+
 def record_views(
     session: Session,
     *,

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query
 
 from app.audit.models import ACTIONS
 from app.audit.schemas import AuditEventRead
-from app.audit.service import audit_query, list_events
+from app.audit.service import audit_query, list_events, record_read
 from app.audit_log.redaction import audit_event_out
 from app.core.deps import SessionDep
 from app.core.schemas import MAX_ID, Page, Text, Timestamp
@@ -43,5 +43,11 @@ def list_audit_events(
         until=until,
     )
     events, total = list_events(session=session, query=query, limit=limit, offset=offset)
+    named = {"user_id": user_id, "patient_id": patient_id, "action": action,
+             "entity_type": entity_type, "since": since, "until": until}  # fmt: skip
+    filters = [name for name, value in named.items() if value is not None]
+    route = "GET /api/v1/audit-events"
+    record_read(session, actor=admin, entity_type="audit_log", route=route, filters=filters)
+    session.commit()
     items = [audit_event_out(event, reader_is_clinical=admin.is_clinical) for event in events]
     return Page[AuditEventRead](items=items, total=total, limit=limit, offset=offset)

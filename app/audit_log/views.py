@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session
 
 from app.audit.models import ACTIONS
 from app.audit.schemas import AuditEventRead
-from app.audit.service import audit_query, list_events
+from app.audit.service import audit_query, list_events, record_read
 from app.audit_log.redaction import audit_event_out
 from app.core.deps import SessionDep
 from app.core.units import MAX_UTC_OFFSET_MIN
@@ -160,6 +160,11 @@ def audit_page(
             actor = by_id.get(event.actor_id or 0)
             rows.append(Row(shown, actor, codes.get(event.patient_id or 0), changes_of(shown)))
     kept = {key: value for key, value in values.items() if value}
+    used = [key for key in kept if key not in ("tz", "page")]
+    record_read(
+        session, actor=admin, entity_type="audit_log", route="GET /admin/audit", filters=used
+    )
+    session.commit()
     return render(
         request,
         "admin/audit.html",

@@ -61,11 +61,14 @@ users_router = APIRouter(prefix="/users", tags=["users"])
 @users_router.get("", response_model=Page[UserRead])
 def list_users(
     session: SessionDep,
-    _admin: AdminUser,
+    admin: AdminUser,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Annotated[int, Query(ge=0, le=1_000_000)] = 0,
 ) -> Page[UserRead]:
-    users, total = service.list_users(session=session, limit=limit, offset=offset)
+    route = "GET /api/v1/users"
+    users, total = service.view_users(
+        session=session, actor=admin, route=route, limit=limit, offset=offset
+    )
     items = [UserRead.model_validate(user) for user in users]
     return Page[UserRead](items=items, total=total, limit=limit, offset=offset)
 

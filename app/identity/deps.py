@@ -56,8 +56,11 @@ def current_session(
     return resolve_session(session=session, token=token, settings=settings)
 
 
-async def current_user(row: Annotated[UserSession, Depends(current_session)]) -> User:
+async def current_user(
+    request: Request, row: Annotated[UserSession, Depends(current_session)]
+) -> User:
     # Loaded with the session row (see resolve_session): no I/O here.
+    request.state.user_id = row.user.id  # whom a refusal further on is audited for
     return row.user
 
 

@@ -7,6 +7,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.audit.service import record_read
 from app.audit.trail import Trail
 from app.core.db import count_rows, get_or_404
 from app.core.errors import ConflictError, UnprocessableError
@@ -56,6 +57,16 @@ def get_user(*, session: Session, user_id: int) -> User:
 def list_users(*, session: Session, limit: int, offset: int) -> tuple[list[User], int]:
     users = session.scalars(select(User).order_by(User.email).limit(limit).offset(offset))
     return list(users), count_rows(session, select(User))
+
+
+def view_users(
+    *, session: Session, actor: User, route: str, limit: int, offset: int
+) -> tuple[list[User], int]:
+    """``list_users`` for a reader, whose read of the user list is audited (one row)."""
+    users, total = list_users(session=session, limit=limit, offset=offset)
+    record_read(session, actor=actor, entity_type="user", route=route)
+    session.commit()
+    return users, total
 
 
 def update_user(*, session: Session, user_id: int, data: UserUpdate, actor: User) -> User:

@@ -161,7 +161,9 @@ def users_page(
     page: Annotated[int, Query(ge=1, le=100_000)] = 1,
 ) -> HTMLResponse:
     offset = (page - 1) * PAGE_SIZE
-    users, total = service.list_users(session=session, limit=PAGE_SIZE, offset=offset)
+    users, total = service.view_users(
+        session=session, actor=admin, route="GET /admin/users", limit=PAGE_SIZE, offset=offset
+    )
     return render(
         request,
         "admin/users.html",
