@@ -1,7 +1,13 @@
 # Production-like deployment: PostgreSQL, Redis, a one-shot migration, the API,
-# an analysis worker and a simulation worker. Set CHAMBERLAB_SECRET_KEY (at least 32 characters) and
-# CHAMBERLAB_DB_PASSWORD (URL-safe characters) in the environment or in a .env
-# file beside this file, then:  docker compose up -d --build
+# an analysis worker and a simulation worker. Set CHAMBERLAB_SECRET_KEY and
+# CHAMBERLAB_AUDIT_KEY (two different random keys), and CHAMBERLAB_DB_PASSWORD,
+# CHAMBERLAB_DB_OWNER_PASSWORD and CHAMBERLAB_DB_ADMIN_PASSWORD (URL-safe characters) in
+# the environment or in a .env file beside this file, then:  docker compose up -d --build
+#
+# Database roles (deploy/postgres-init.sh, on the volume's first start): the superuser
+# stays inside the postgres container; chamberlab_owner owns the tables and runs only the
+# migration; the API and the workers connect as chamberlab, which may read and add audit
+# rows but never change, delete or truncate them.
 name: chamberlab
 
 x-chamberlab-env: &chamberlab-env
@@ -9,19 +15,24 @@ x-chamberlab-env: &chamberlab-env
   CHAMBERLAB_DATABASE_URL: postgresql+psycopg://chamberlab:${CHAMBERLAB_DB_PASSWORD:?set CHAMBERLAB_DB_PASSWORD}@postgres:5432/chamberlab
   CHAMBERLAB_REDIS_URL: redis://redis:6379/0
   CHAMBERLAB_DATA_DIR: /data
-  CHAMBERLAB_SECRET_KEY: ${CHAMBERLAB_SECRET_KEY:?set CHAMBERLAB_SECRET_KEY (32+ characters)}
+  CHAMBERLAB_SECRET_KEY: ${CHAMBERLAB_SECRET_KEY:?set CHAMBERLAB_SECRET_KEY (random, 128+ bits)}
+  CHAMBERLAB_AUDIT_KEY: ${CHAMBERLAB_AUDIT_KEY:?set CHAMBERLAB_AUDIT_KEY (random, not the secret key)}
 
 services:
   postgres:
     image: postgres:16
     environment:
-      POSTGRES_USER: chamberlab
-      POSTGRES_PASSWORD: ${CHAMBERLAB_DB_PASSWORD:?set CHAMBERLAB_DB_PASSWORD}
+      # The superuser: used by deploy/postgres-init.sh only, never by chamberlab.
+      POSTGRES_USER: postgres
+      POSTGRES_PASSWORD: ${CHAMBERLAB_DB_ADMIN_PASSWORD:?set CHAMBERLAB_DB_ADMIN_PASSWORD}
       POSTGRES_DB: chamberlab
+      CHAMBERLAB_DB_OWNER_PASSWORD: ${CHAMBERLAB_DB_OWNER_PASSWORD:?set CHAMBERLAB_DB_OWNER_PASSWORD}
+      CHAMBERLAB_DB_PASSWORD: ${CHAMBERLAB_DB_PASSWORD:?set CHAMBERLAB_DB_PASSWORD}
     volumes:
       - pgdata:/var/lib/postgresql/data
+      - ./deploy/postgres-init.sh:/docker-entrypoint-initdb.d/10-chamberlab-roles.sh:ro
     healthcheck:
-      test: ["CMD-SHELL", "pg_isready -U chamberlab -d chamberlab"]
+      test: ["CMD-SHELL", "pg_isready -U postgres -d chamberlab"]
       interval: 5s
       timeout: 5s
       retries: 20
@@ -44,7 +55,10 @@ services:
     build: .
     image: chamberlab:latest
     command: ["chamberlab", "migrate"]
-    environment: *chamberlab-env
+    environment:
+      <<: *chamberlab-env
+      # The owner role, for this one-shot service only: it grants the runtime role its rights.
+      CHAMBERLAB_MIGRATION_DATABASE_URL: postgresql+psycopg://chamberlab_owner:${CHAMBERLAB_DB_OWNER_PASSWORD:?set CHAMBERLAB_DB_OWNER_PASSWORD}@postgres:5432/chamberlab
     depends_on:
       postgres:
         condition: service_healthy

@@ -80,3 +80,27 @@ def test_the_image_runs_as_an_unprivileged_user_and_keeps_local_files_out():
     assert users and users[-1] not in {"root", "0"}
     ignored = set((ROOT / ".dockerignore").read_text(encoding="utf-8").split())
     assert {".venv", "var", ".env", ".git"} <= ignored
+
+
+def test_the_service_runs_as_a_runtime_role_and_only_the_migration_as_the_owner(compose: dict):
+    services = compose["services"]
+    assert services["postgres"]["environment"]["POSTGRES_USER"] == "postgres"
+    for name in ("api", *WORKERS):
+        environment = services[name]["environment"]
+        assert environment["CHAMBERLAB_DATABASE_URL"].startswith("postgresql+psycopg://chamberlab:")
+        assert "CHAMBERLAB_MIGRATION_DATABASE_URL" not in environment, name
+        assert "postgres:" not in environment["CHAMBERLAB_DATABASE_URL"].split("@")[0], name
+    migration = services["migrate"]["environment"]["CHAMBERLAB_MIGRATION_DATABASE_URL"]
+    assert migration.startswith("postgresql+psycopg://chamberlab_owner:")
+    init = services["postgres"]["volumes"]
+    assert any(v.startswith("./deploy/postgres-init.sh:/docker-entrypoint-initdb.d/") for v in init)
+    script = (ROOT / "deploy" / "postgres-init.sh").read_text(encoding="utf-8")
+    for role in ("chamberlab_owner", "chamberlab "):
+        assert f"CREATE ROLE {role.strip()} LOGIN NOSUPERUSER" in script
+    assert "ALTER DATABASE chamberlab OWNER TO chamberlab_owner" in script
+
+
+def test_the_audit_key_comes_from_the_operator_too(compose: dict):
+    required = re.compile(r"\$\{CHAMBERLAB_AUDIT_KEY:\?[^}]+\}")
+    for name in ("migrate", "api", *WORKERS):
+        assert required.fullmatch(compose["services"][name]["environment"]["CHAMBERLAB_AUDIT_KEY"])
