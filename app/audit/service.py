@@ -11,6 +11,7 @@ from typing import Any, Protocol
 from sqlalchemy import Select, insert, select
 from sqlalchemy.orm import Session
 
+from app.audit.chain import seal_rows
 from app.audit.models import AuditEvent
 from app.core.db import count_rows, utcnow
 
@@ -64,6 +65,32 @@ def record_event(
     return event
 
 
+def record_read(
+    session: Session,
+    *,
+    actor: Actor | None,
+    entity_type: str,
+    route: str,
+    filters: Iterable[str] = (),
+    patient_id: int | None = None,
+    action: str = "view",
+) -> AuditEvent:
+    """One row for a read of a list that is not patient records (the audit log, the users)
+    or for a refused request: the route and the names of the filters used, never their
+    values (a search term may be a name)."""
+    used = sorted(filters)
+    detail = route + (f" filtered by {', '.join(used)}" if used else "")
+    return record_event(
+        session,
+        actor=actor,
+        action=action,
+        entity_type=entity_type,
+        entity_id=None,
+        patient_id=patient_id,
+        detail=detail,
+    )
+
+
 def record_views(
     session: Session,
     *,
@@ -88,6 +115,8 @@ def record_views(
         for entity_id, patient_id in shown
     ]
     if rows:
+        session.flush()  # pending rows join the chain first, so that these link after them
+        seal_rows(session.connection(), rows)
         session.execute(insert(AuditEvent), rows)
 
 
