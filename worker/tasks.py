@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 
 from celery import Celery
+from celery.signals import beat_embedded_init, worker_process_init
 
 from app.core.config import get_settings
+from app.core.lifetime import die_with_parent
 from app.job_kinds import JOB_KINDS
 from app.jobs.celery_config import SWEEP_TASK, create_celery_app
 from app.jobs.dispatcher import CeleryDispatcher
@@ -58,3 +61,16 @@ def sweep_task() -> dict[str, object]:
         },
         "removed_files": report.removed_files,
     }
+
+
+@worker_process_init.connect
+def _die_with_the_worker(**_: object) -> None:
+    """A pool process ends with the worker that forked it, even one killed outright, so
+    that no orphan keeps computing (or holding a queue message) after a crash."""
+    die_with_parent(os.getppid())
+
+
+@beat_embedded_init.connect
+def _embedded_beat_dies_with_the_worker(**_: object) -> None:
+    """The worker's embedded schedule (``--beat``) is a child process too."""
+    die_with_parent(os.getppid())

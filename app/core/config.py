@@ -35,8 +35,14 @@ class Settings(BaseSettings):
     upload_max_bytes: int = 50 * 1024 * 1024
     # Uploads one server process reads at once; more wait their turn (see app/uploads/slots.py).
     upload_concurrency: int = Field(default=2, ge=1)
+    # Helper processes that read uploaded files, and how long one file may take to read.
+    upload_check_processes: int = Field(default=2, ge=1)
+    upload_check_time_limit_s: float = Field(default=20.0, gt=0)
     job_time_limit_s: int = 600
-    sweeper_interval_s: int = 30
+    sweeper_interval_s: int = 10
+    # A running job's lease on its row, renewed by a heartbeat every sixth of it; the sweeper
+    # requeues a run whose lease has expired (its worker is gone), whatever its time limit.
+    job_lease_s: int = Field(default=30, ge=2)
     seed_demo: bool = True
     # After every succeeded analysis: nothing, a check against the model, or a calibration.
     auto_simulation: Literal["off", "check", "calibration"] = "off"

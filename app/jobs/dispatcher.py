@@ -43,7 +43,9 @@ class Dispatcher:
         self.kinds = tuple(kinds)
         self._registered = {kind.name: kind for kind in self.kinds}
         self.context = JobContext(
-            sessions=session_factory(settings.database_url), store=RawFileStore(settings.data_dir)
+            sessions=session_factory(settings.database_url),
+            store=RawFileStore(settings.data_dir),
+            lease=timedelta(seconds=settings.job_lease_s),
         )
 
     def dispatch(self, kind: JobKind, row_ids: list[int]) -> list[int]:
@@ -149,7 +151,9 @@ class InProcessDispatcher(Dispatcher):
         with self.context.sessions() as session:
             # Only this process runs jobs, so a row still "running" at start is orphaned.
             for kind in self.kinds:
-                kind.lifecycle.requeue_stuck(session, running_since_before=utcnow())
+                kind.lifecycle.requeue_stuck(
+                    session, running_since_before=utcnow(), every_running=True
+                )
         self._sweeper = threading.Thread(
             target=self._sweep_periodically, name="chamberlab-sweeper", daemon=True
         )

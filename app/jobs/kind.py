@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from datetime import timedelta
 from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.core.config import Settings
-from app.jobs.lifecycle import RunLifecycle
+from app.jobs.lifecycle import DEFAULT_LEASE, RunLifecycle
 from app.recordings.storage import RawFileStore
 
 # Pauses before each retry of a database step after the claim (about a minute in all).
@@ -30,11 +31,13 @@ Progress = Callable[[float], None]
 
 @dataclass(frozen=True)
 class JobContext:
-    """What a job needs from its surroundings: a database and the raw-file store."""
+    """What a job needs from its surroundings: a database, the raw-file store, and how long
+    a claim holds its row without a heartbeat."""
 
     sessions: sessionmaker[Session]
     store: RawFileStore
     retry_delays_s: Sequence[float] = field(default=DATABASE_RETRY_DELAYS_S)
+    lease: timedelta = DEFAULT_LEASE
 
 
 @dataclass(frozen=True)

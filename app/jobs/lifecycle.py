@@ -3,6 +3,8 @@
 Every transition is one conditional UPDATE, so two deliveries of the same job cannot
 both run it, and a worker that lost its row (swept after a crash) cannot overwrite
 what the attempt that replaced it wrote: each write names the attempt it belongs to.
+A running attempt holds a lease on its row (``lease_expires_at``), which its heartbeat
+renews; a row whose lease has run out has lost its worker and may be requeued.
 The table is built from ``JobRowColumns`` (models.py).
 """
 
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any, Generic, TypeVar, cast
 
-from sqlalchemy import CursorResult, or_, select, update
+from sqlalchemy import CursorResult, or_, select, true, update
 from sqlalchemy.orm import Session
 
 from app.audit.service import Actor
@@ -22,6 +24,8 @@ from app.jobs.models import JobRowColumns, RunStatus
 ERROR_TEXT_MAX = 2000
 # Interrupted attempts (a worker killed mid-job) before a row is given up.
 MAX_ATTEMPTS = 3
+# The lease of a claim whose caller names none (the default of the job_lease_s setting).
+DEFAULT_LEASE = timedelta(seconds=30)
 
 RowT = TypeVar("RowT", bound=JobRowColumns)
 
@@ -45,9 +49,13 @@ class RunLifecycle(Generic[RowT]):
         session.flush()
         return row
 
-    def claim(self, session: Session, run_id: int) -> int | None:
-        """Move a queued row to running; its attempt number, or None if it was not queued."""
+    def claim(
+        self, session: Session, run_id: int, *, lease: timedelta = DEFAULT_LEASE
+    ) -> int | None:
+        """Move a queued row to running, leased for ``lease``; its attempt number, or None if
+        it was not queued."""
         m = self.model
+        now = utcnow()
         attempt = session.execute(
             update(m)
             .where(m.id == run_id, m.status == RunStatus.QUEUED.value)
@@ -56,7 +64,8 @@ class RunLifecycle(Generic[RowT]):
                 attempts=m.attempts + 1,
                 progress=0.0,
                 error=None,
-                started_at=utcnow(),
+                started_at=now,
+                lease_expires_at=now + lease,
             )
             .returning(m.attempts)
         ).scalar_one_or_none()
@@ -80,6 +89,10 @@ class RunLifecycle(Generic[RowT]):
         session.commit()
         return result.rowcount == 1
 
+    def renew_lease(self, session: Session, run_id: int, attempt: int, lease: timedelta) -> bool:
+        """Extend the lease of ``attempt``; False once the row is no longer its own."""
+        return self.update_own_attempt(session, run_id, attempt, lease_expires_at=utcnow() + lease)
+
     def progress(self, session: Session, run_id: int, attempt: int, fraction: float) -> bool:
         fraction = min(max(fraction, 0.0), 1.0)
         return self.update_own_attempt(session, run_id, attempt, progress=fraction)
@@ -92,6 +105,7 @@ class RunLifecycle(Generic[RowT]):
             status=RunStatus.SUCCEEDED.value,
             progress=1.0,
             finished_at=utcnow(),
+            lease_expires_at=None,
             **values,
         )
 
@@ -103,13 +117,19 @@ class RunLifecycle(Generic[RowT]):
             status=RunStatus.FAILED.value,
             error=error[:ERROR_TEXT_MAX],
             finished_at=utcnow(),
+            lease_expires_at=None,
             **values,
         )
 
     def release(self, session: Session, run_id: int, attempt: int) -> bool:
         """Give a claimed row back to the queue (its job hit an infrastructure error)."""
         return self.update_own_attempt(
-            session, run_id, attempt, status=RunStatus.QUEUED.value, dispatched_at=None
+            session,
+            run_id,
+            attempt,
+            status=RunStatus.QUEUED.value,
+            dispatched_at=None,
+            lease_expires_at=None,
         )
 
     def mark_dispatched(self, session: Session, run_ids: list[int]) -> None:
@@ -122,14 +142,30 @@ class RunLifecycle(Generic[RowT]):
             )
             session.commit()
 
-    def requeue_stuck(self, session: Session, *, running_since_before: datetime) -> list[int]:
-        """Put back rows whose worker died: running since before the cutoff. Commits.
+    def requeue_stuck(
+        self,
+        session: Session,
+        *,
+        running_since_before: datetime,
+        now: datetime | None = None,
+        every_running: bool = False,
+    ) -> list[int]:
+        """Put back rows whose worker died; their ids. Commits.
 
-        A row that has already used ``MAX_ATTEMPTS`` is failed instead, so that a job
-        that kills its worker every time cannot occupy the queue forever.
+        A running row is lost when its lease expired before ``now`` (its heartbeat stopped),
+        however long its job may run; a row without a lease (claimed before leases existed)
+        when it started before ``running_since_before``; with ``every_running``, every
+        running row (only this process runs jobs, and it has just started). A row that has
+        already used ``MAX_ATTEMPTS`` is failed instead, so that a job that kills its
+        worker every time cannot occupy the queue forever.
         """
         m = self.model
-        stuck = (m.status == RunStatus.RUNNING.value, m.started_at < running_since_before)
+        now = now or utcnow()
+        lost = or_(
+            m.lease_expires_at < now,
+            m.lease_expires_at.is_(None) & (m.started_at < running_since_before),
+        )
+        stuck = (m.status == RunStatus.RUNNING.value, true() if every_running else lost)
         session.execute(
             update(m)
             .where(*stuck, m.attempts >= MAX_ATTEMPTS)
@@ -137,13 +173,14 @@ class RunLifecycle(Generic[RowT]):
                 status=RunStatus.FAILED.value,
                 error=f"the {self.noun} was interrupted {MAX_ATTEMPTS} times; giving up",
                 finished_at=utcnow(),
+                lease_expires_at=None,
             )
         )
         run_ids = list(
             session.scalars(
                 update(m)
                 .where(*stuck)
-                .values(status=RunStatus.QUEUED.value, dispatched_at=None)
+                .values(status=RunStatus.QUEUED.value, dispatched_at=None, lease_expires_at=None)
                 .returning(m.id)
             )
         )

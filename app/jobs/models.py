@@ -1,4 +1,4 @@
-"""What every job's row holds: its status, attempts, progress, error and moments.
+"""What every job's row holds: its status, attempts, progress, error, moments and lease.
 
 Each kind of job keeps its rows in a table of its own (``analysis_run``,
 ``simulation_run``), built from ``JobRowColumns`` with ``job_row_constraints``;
@@ -55,6 +55,8 @@ class JobRowColumns:
     dispatched_at: Mapped[datetime | None]
     started_at: Mapped[datetime | None]
     finished_at: Mapped[datetime | None]
+    # Renewed by the running attempt's heartbeat; once past, the attempt counts as lost.
+    lease_expires_at: Mapped[datetime | None]
 
 
 def polled_state(row: JobRowColumns) -> dict[str, Any]:

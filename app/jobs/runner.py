@@ -2,6 +2,7 @@
 
 Celery's tasks and the in-process dispatcher both run a job through ``run_claimed``.
 It claims the row first, so a second delivery of the same message does nothing; it
+holds the row's lease by a heartbeat while it works (see heartbeat.py); it
 always ends the row as succeeded or failed (or, on an infrastructure error or when the
 worker is being stopped, hands it back to the queue), never leaving it running. A
 database that goes away mid-job (a restart) is waited for: each write after the claim
@@ -21,6 +22,7 @@ import sqlalchemy.exc
 from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy.orm import Session
 
+from app.jobs.heartbeat import Heartbeat
 from app.jobs.kind import JobContext, JobKind, Progress
 
 log = logging.getLogger(__name__)
@@ -59,7 +61,7 @@ def run_claimed(kind: JobKind, row_id: int, context: JobContext) -> str | None:
     """Claim the row, compute and store its result; the final status, or None when the row
     was not queued (a second delivery) or its result could not be stored as this attempt."""
     with context.sessions() as session:
-        attempt = kind.lifecycle.claim(session, row_id)
+        attempt = kind.lifecycle.claim(session, row_id, lease=context.lease)
     if attempt is None:
         log.info("%s %s is not queued; nothing to do", kind.noun, row_id)
         return None
@@ -78,10 +80,12 @@ def run_claimed(kind: JobKind, row_id: int, context: JobContext) -> str | None:
         with context.sessions() as session:
             kind.lifecycle.release(session, row_id, attempt)
 
+    heartbeat = Heartbeat(kind.lifecycle, context.sessions, row_id, attempt, context.lease)
     try:
-        result = kind.compute(row_id, context, progress_writer(context, progress, label))
-        what = f"storing the result of {label}"
-        stored = _write(context, what, kind.record_success, row_id, attempt, result)
+        with heartbeat:
+            result = kind.compute(row_id, context, progress_writer(context, progress, label))
+            what = f"storing the result of {label}"
+            stored = _write(context, what, kind.record_success, row_id, attempt, result)
     except kind.final_errors as error:
         return fail(str(error))
     except SoftTimeLimitExceeded:

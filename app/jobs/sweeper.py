@@ -1,7 +1,8 @@
 """The sweeper: no job is lost, whatever crashed, and no raw file outlives its recording.
 
-For every kind of job: a row still "running" long after the time limit has lost its
-worker (a killed process, a lost machine) and goes back to the queue, or fails once it
+For every kind of job: a row still "running" whose lease has expired has lost its
+worker (a killed process, a lost machine: its heartbeat stopped) and goes back to the
+queue, whatever the job's time limit, or fails once it
 has been interrupted ``MAX_ATTEMPTS`` times; a row "queued" that no queue holds (the
 enqueue failed after the commit, or the message was lost) is sent again. Sending twice
 is harmless, because the job claims its row before working. Then the raw files that no
@@ -58,12 +59,16 @@ def sweep_kind(
 ) -> KindSweep:
     """Requeue the kind's stuck rows, then ``send`` every row of it that no queue holds.
 
-    ``send`` dispatches row ids and returns those it handed over; a row sent longer than
-    ``stuck_after`` ago and still queued is sent again.
+    A running row is stuck once its lease has expired (or, claimed without a lease, once
+    it has run longer than ``stuck_after``). ``send`` dispatches row ids and returns those
+    it handed over; a row sent longer than ``stuck_after`` ago and still queued is sent
+    again.
     """
     now = now or utcnow()
     with sessions() as session:
-        requeued = kind.lifecycle.requeue_stuck(session, running_since_before=now - stuck_after)
+        requeued = kind.lifecycle.requeue_stuck(
+            session, running_since_before=now - stuck_after, now=now
+        )
         pending = kind.lifecycle.to_dispatch(
             session, now=now, grace=dispatch_grace, resend_after=stuck_after
         )

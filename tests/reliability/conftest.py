@@ -46,8 +46,9 @@ __all__ = [
     "sqlite_url",
 ]
 
-# Short, so that a run orphaned by a killed worker counts as stuck within seconds.
 JOB_TIME_LIMIT_S = 5
+# Short, so that a run orphaned by a killed worker counts as stuck within seconds.
+JOB_LEASE_S = 4
 
 
 @pytest.fixture(scope="session")
@@ -82,6 +83,16 @@ def private_redis(tmp_path: Path) -> Iterator[PrivateRedis]:
     server.stop()
 
 
+# Settings a scenario gives, or leaves at their defaults.
+DEFAULTED = (
+    "CHAMBERLAB_ENV",
+    "CHAMBERLAB_SECRET_KEY",
+    "CHAMBERLAB_JOB_TIME_LIMIT_S",
+    "CHAMBERLAB_JOB_LEASE_S",
+    "CHAMBERLAB_SWEEPER_INTERVAL_S",
+)
+
+
 @pytest.fixture
 def job_time_limit_s() -> int:
     """Overridden by a scenario that needs jobs to outlive a longer outage."""
@@ -89,25 +100,41 @@ def job_time_limit_s() -> int:
 
 
 @pytest.fixture
+def job_settings(request: pytest.FixtureRequest, job_time_limit_s: int) -> dict[str, str]:
+    """The mode and job settings of a scenario: short ones, so that faults are found within
+    seconds, unless the scenario names its own (``indirect`` parametrisation)."""
+    named: dict[str, str] | None = getattr(request, "param", None)
+    if named is not None:
+        return named
+    return {
+        "CHAMBERLAB_ENV": "development",
+        "CHAMBERLAB_JOB_TIME_LIMIT_S": str(job_time_limit_s),
+        "CHAMBERLAB_JOB_LEASE_S": str(JOB_LEASE_S),
+        "CHAMBERLAB_SWEEPER_INTERVAL_S": "1",
+    }
+
+
+@pytest.fixture
 def service_env(
     reliability_db: str,
     private_redis: PrivateRedis,
-    job_time_limit_s: int,
+    job_settings: dict[str, str],
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
 ) -> dict[str, str]:
     """The settings that the test's API and its worker processes share."""
     prefix = f"rel-{uuid.uuid4().hex[:8]}-"
     monkeypatch.setenv("CHAMBERLAB_QUEUE_PREFIX", prefix)
+    if "CHAMBERLAB_SECRET_KEY" in job_settings:  # the accounts' tokens are signed with it
+        monkeypatch.setenv("CHAMBERLAB_SECRET_KEY", job_settings["CHAMBERLAB_SECRET_KEY"])
+    inherited = {k: v for k, v in os.environ.items() if k not in DEFAULTED}
     return {
-        **os.environ,
-        "CHAMBERLAB_ENV": "development",
+        **inherited,
         "CHAMBERLAB_DATABASE_URL": reliability_db,
         "CHAMBERLAB_REDIS_URL": private_redis.url(),
         "CHAMBERLAB_DATA_DIR": str(tmp_path / "data"),
         "CHAMBERLAB_QUEUE_PREFIX": prefix,
-        "CHAMBERLAB_JOB_TIME_LIMIT_S": str(job_time_limit_s),
-        "CHAMBERLAB_SWEEPER_INTERVAL_S": "1",
+        **job_settings,
     }
 
 
@@ -130,16 +157,18 @@ def start_worker(
 
 @pytest.fixture
 def clinic(
-    service_env: dict[str, str], make_clinic: Callable[..., Clinic], job_time_limit_s: int
+    service_env: dict[str, str], make_clinic: Callable[..., Clinic], job_settings: dict[str, str]
 ) -> Clinic:
-    """The API on the private servers, with accounts, a patient and a visit."""
+    """The API on the private servers, with accounts, a patient and a visit, in the
+    scenario's mode and job settings."""
+    given = {
+        name.removeprefix("CHAMBERLAB_").lower(): value for name, value in job_settings.items()
+    }
     return make_clinic(
         service_env["CHAMBERLAB_DATABASE_URL"],
-        env="development",
         redis_url=service_env["CHAMBERLAB_REDIS_URL"],
         data_dir=Path(service_env["CHAMBERLAB_DATA_DIR"]),
-        job_time_limit_s=job_time_limit_s,
-        sweeper_interval_s=1,
+        **given,
     )
 
 

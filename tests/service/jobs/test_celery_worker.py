@@ -9,6 +9,7 @@ or result) waits; the worker is then killed outright, mid-job.
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 import uuid
@@ -21,6 +22,7 @@ import pytest
 from tests.service.clinic import Clinic
 from tests.service.uploads.test_upload_embedded import expected_result
 from tests.service.worker_process import WorkerProcess
+from tests.support.leftovers import descendants, still_alive
 from tests.support.services import ensure_redis, redis_url, require
 from worker.commands import WORKER_NICENESS
 
@@ -28,7 +30,8 @@ pytestmark = pytest.mark.integration
 
 REDIS_DB = 2
 LOCK_TIMEOUT_S = 60.0
-JOB_TIME_LIMIT_S = 4  # short, so that a killed job counts as stuck within seconds
+JOB_TIME_LIMIT_S = 4
+JOB_LEASE_S = 4  # short, so that a killed job counts as stuck within seconds
 
 
 @pytest.fixture
@@ -45,6 +48,7 @@ def queue_env(postgres_url: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
         "CHAMBERLAB_DATA_DIR": str(tmp_path / "data"),
         "CHAMBERLAB_QUEUE_PREFIX": prefix,
         "CHAMBERLAB_JOB_TIME_LIMIT_S": str(JOB_TIME_LIMIT_S),
+        "CHAMBERLAB_JOB_LEASE_S": str(JOB_LEASE_S),
         "CHAMBERLAB_SWEEPER_INTERVAL_S": "1",
     }
     return env
@@ -114,6 +118,20 @@ def test_the_worker_runs_below_the_web_server(start_worker) -> None:
     assert set(niceness.values()) == {os.nice(0) + WORKER_NICENESS}
 
 
+def test_no_pool_process_outlives_its_worker_killed_outright(start_worker) -> None:
+    """Only the worker's main process is killed (as the out-of-memory killer would): its
+    pool's processes and its embedded schedule end with it instead of living on."""
+    worker = start_worker()
+    children = descendants(worker.process.pid)
+    assert len(children) >= 2, children  # a pool process and the embedded schedule
+    os.kill(worker.process.pid, signal.SIGKILL)
+    worker.process.wait()
+    left = still_alive(children)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)  # ours: ended here rather than at the run's end
+    assert left == []
+
+
 def wait_for_lock_waiter(conn: psycopg.Connection, database: str, count: int = 1) -> None:
     """Until ``count`` other backends of ``database`` wait for a lock."""
     deadline = time.monotonic() + LOCK_TIMEOUT_S
@@ -161,7 +179,7 @@ def test_a_worker_killed_mid_job_leaves_a_run_that_finishes_exactly_once(
         second.rollback()
 
     assert pg_clinic.run(run_id)["status"] == "running"  # as a crash leaves it
-    start_worker()  # its sweeper finds the run stuck past the time limit and requeues it
+    start_worker()  # its sweeper finds the run's lease expired and requeues it
 
     run = pg_clinic.wait_for_run(run_id, timeout_s=60)
     assert run["status"] == "succeeded", run["error"]

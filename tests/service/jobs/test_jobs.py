@@ -92,7 +92,8 @@ def test_a_replaced_attempt_cannot_overwrite_the_run(sqlite_clinic: Clinic, fini
     set_run(sqlite_clinic, finished["id"], status="queued")
     with sessions() as session:
         stale = runs.LIFECYCLE.claim(session, finished["id"])
-        runs.LIFECYCLE.requeue_stuck(session, running_since_before=utcnow() + timedelta(seconds=1))
+        later = utcnow() + timedelta(minutes=1)  # the stale attempt's lease has run out
+        runs.LIFECYCLE.requeue_stuck(session, running_since_before=later, now=later)
         current = runs.LIFECYCLE.claim(session, finished["id"])
         assert current == stale + 1
         assert not runs.LIFECYCLE.fail(

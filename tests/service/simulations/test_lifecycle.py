@@ -53,7 +53,7 @@ def test_a_stuck_simulation_is_requeued_then_given_up(analysed: SimulationClinic
         session.execute(
             update(SimulationRun)
             .where(SimulationRun.id == simulation_id)
-            .values(started_at=long_ago, created_at=long_ago)
+            .values(started_at=long_ago, created_at=long_ago, lease_expires_at=long_ago)
         )
         session.commit()
     sent: list[int] = []
@@ -74,7 +74,7 @@ def test_a_stuck_simulation_is_requeued_then_given_up(analysed: SimulationClinic
         session.execute(
             update(SimulationRun)
             .where(SimulationRun.id == simulation_id)
-            .values(started_at=long_ago, attempts=MAX_ATTEMPTS)
+            .values(started_at=long_ago, attempts=MAX_ATTEMPTS, lease_expires_at=long_ago)
         )
         session.commit()
         assert LIFECYCLE.requeue_stuck(session, running_since_before=utcnow()) == []
