@@ -185,6 +185,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings or get_settings()
     app.state.job_kinds = JOB_KINDS  # what the dispatcher runs (app_dispatcher)
     app.state.upload_slots = UploadSlots(app.state.settings.upload_concurrency)
+    FILE_CHECKER.configure(
+        processes=app.state.settings.upload_check_processes,
+        time_limit_s=app.state.settings.upload_check_time_limit_s,
+    )
     for router in ROUTERS:
         app.include_router(router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     mount_pages(app)

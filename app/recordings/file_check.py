@@ -1,35 +1,43 @@
-"""Reading an uploaded file to check it, in a helper process below the web server's priority.
+"""Reading an uploaded file to check it, in helper processes below the web server's priority.
 
 An upload is refused at once when its file cannot be read, so the server reads
 every file it accepts: about 17 ms of processor for 15 minutes at 100 Hz, mostly
 inside the parser, which holds the interpreter lock while it runs. In the server
 process that time is taken from every page being served; in a helper process of
 lower priority (``niceness``) the pages go first, and the lock is never held by a
-parser. The helper also keeps a pathological file from the server: a reader that
-dies is replaced and the file refused, and one that hangs is stopped after
-``CHECK_TIMEOUT_S``.
+parser.
 
-One helper pool per server process, started on first use and shared by every app
+A few readers (``upload_check_processes``) each read one file at a time, so a slow
+file holds only its own reader: one that takes longer than the per-file limit
+(``upload_check_time_limit_s``) is stopped and replaced and its file refused with a
+422, and one that dies (out of memory, a parser crash) is replaced and its file
+refused; the other uploads are read meanwhile by the other readers. A reader ends
+with the server, however the server ends (``app/core/lifetime.py``).
+
+One set of readers per server process, started on first use and shared by every app
 the process builds (tests build many).
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import threading
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
 
+from app.core.lifetime import die_with_parent
 from app.recordings.reader import read_file
 from estimator.errors import EstimatorError
 
-HELPER_PROCESSES = 1
+HELPER_PROCESSES = 2
 HELPER_NICENESS = 10
-# Far beyond any real file (an hour at 1 kHz reads in about 2 s); a hung parser is stopped.
-CHECK_TIMEOUT_S = 60.0
+# An hour at 1 kHz as CSV reads in about 2 s; a file that takes this long is refused.
+CHECK_TIMEOUT_S = 20.0
+TOO_LONG = "this file takes too long to read here; export it as CSV"
+STOP_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -76,50 +84,117 @@ def summarise(
     )
 
 
-def helper_failure(error: Exception) -> str:
-    if isinstance(error, FutureTimeout):
-        return (
-            f"reading the file took longer than {CHECK_TIMEOUT_S:.0f} s and was stopped; "
-            "it does not look like a chamber-test export"
-        )
-    return (
-        "the file reader stopped while reading this file (out of memory or a malformed "
-        "file); it does not look like a chamber-test export"
-    )
+def too_long(time_limit_s: float) -> str:
+    return f"{TOO_LONG} (reading it took longer than {time_limit_s:g} s and was stopped)"
 
 
-def _lower_priority(niceness: int) -> None:
+DIED = (
+    "the file reader stopped while reading this file (out of memory or a malformed "
+    "file); it does not look like a chamber-test export"
+)
+
+
+def serve(connection: Connection, niceness: int, server_pid: int) -> None:
+    """A reader's loop: one file in, its summary (or refusal) out, until the server goes."""
+    # Started by whichever server thread needed it, so the parent-death signal (which
+    # follows that thread) cannot be used: the reader watches the server's pid instead.
+    die_with_parent(server_pid, death_signal=False)
     os.nice(niceness)
+    while True:
+        try:
+            request = connection.recv()
+        except (EOFError, OSError):
+            return  # the server closed its end
+        connection.send(summarise(*request))
+
+
+class Reader:
+    """One helper process and the pipe to it."""
+
+    def __init__(self, niceness: int) -> None:
+        context = multiprocessing.get_context("spawn")  # not a fork: the server has threads
+        self.connection, child_end = context.Pipe()
+        self.process: BaseProcess = context.Process(
+            target=serve, args=(child_end, niceness, os.getpid()), daemon=True
+        )
+        self.process.start()
+        child_end.close()
+
+    @property
+    def pid(self) -> int | None:
+        return self.process.pid
+
+    def read(self, request: tuple[object, ...], time_limit_s: float) -> FileSummary | str:
+        """The reader's answer; TimeoutError past the limit, EOFError if the reader died."""
+        self.connection.send(request)
+        if not self.connection.poll(time_limit_s):
+            raise TimeoutError
+        answer: FileSummary | str = self.connection.recv()
+        return answer
+
+    def stop(self) -> None:
+        self.connection.close()
+        self.process.kill()  # a reader busy with a file does not stop for a polite request
+        self.process.join(STOP_TIMEOUT_S)
 
 
 class FileChecker:
-    """The helper pool; ``check`` reads a file in it and raises UnreadableFileError."""
+    """The readers; ``check`` reads a file in one of them and raises UnreadableFileError."""
 
-    def __init__(self, processes: int = HELPER_PROCESSES, niceness: int = HELPER_NICENESS):
+    def __init__(
+        self,
+        processes: int = HELPER_PROCESSES,
+        niceness: int = HELPER_NICENESS,
+        time_limit_s: float = CHECK_TIMEOUT_S,
+    ):
         self.processes = processes
         self.niceness = niceness
-        self._pool: ProcessPoolExecutor | None = None
+        self.time_limit_s = time_limit_s
         self._lock = threading.Lock()
+        self._free = threading.Condition(self._lock)
+        self._idle: list[Reader] = []
+        self._busy = 0
 
-    def _current_pool(self) -> ProcessPoolExecutor:
+    def configure(self, *, processes: int, time_limit_s: float) -> None:
+        """Apply the settings (the readers beyond ``processes`` end when next idle)."""
         with self._lock:
-            if self._pool is None:
-                # A fresh interpreter, not a fork: the server has threads and open connections.
-                self._pool = ProcessPoolExecutor(
-                    max_workers=self.processes,
-                    mp_context=multiprocessing.get_context("spawn"),
-                    initializer=_lower_priority,
-                    initargs=(self.niceness,),
-                )
-            return self._pool
+            self.processes, self.time_limit_s = processes, time_limit_s
+            self._free.notify_all()
 
-    def _replace(self, broken: ProcessPoolExecutor) -> None:
+    def pids(self) -> list[int]:
+        """The idle readers' process ids."""
         with self._lock:
-            if self._pool is broken:
-                self._pool = None
-        for process in list(getattr(broken, "_processes", {}).values()):
-            process.kill()  # a hung reader does not stop for shutdown()
-        broken.shutdown(wait=False, cancel_futures=True)
+            return [reader.pid for reader in self._idle if reader.pid is not None]
+
+    def _take(self) -> Reader:
+        """An idle reader, a new one, or the first to come free when all are busy."""
+        with self._free:
+            while self._busy >= self.processes:
+                self._free.wait()
+            self._busy += 1
+            while self._idle:
+                reader = self._idle.pop()
+                if reader.process.is_alive():
+                    return reader
+                reader.connection.close()  # died while idle (killed)
+        try:
+            return Reader(self.niceness)
+        except BaseException:
+            self._give_back(None)
+            raise
+
+    def _give_back(self, reader: Reader | None) -> None:
+        surplus = None
+        with self._free:
+            self._busy -= 1
+            if reader is not None:
+                if self._busy + len(self._idle) < self.processes:
+                    self._idle.append(reader)
+                else:
+                    surplus = reader
+            self._free.notify()
+        if surplus is not None:
+            surplus.stop()
 
     def check(
         self,
@@ -129,33 +204,62 @@ class FileChecker:
         column_map: str | None,
         initial_circumference_mm: float | None,
     ) -> FileSummary:
-        # Once more on a fresh pool when the first went wrong: the reader may have been
-        # stopped by another file, queued ahead of this one.
+        request = (data, filename, column_map, initial_circumference_mm)
+        # Once more on a fresh reader when the first died: it may have been killed before
+        # this file reached it; a file that kills its reader kills the second one too.
         for last_try in (False, True):
-            pool = self._current_pool()
-            future = pool.submit(summarise, data, filename, column_map, initial_circumference_mm)
             try:
-                outcome = future.result(timeout=CHECK_TIMEOUT_S)
-            except (FutureTimeout, BrokenProcessPool) as error:
-                self._replace(pool)
+                outcome = self._read(request)
+            except (EOFError, OSError):
                 if last_try:
-                    raise UnreadableFileError(helper_failure(error)) from None
+                    raise UnreadableFileError(DIED) from None
                 continue
             if isinstance(outcome, str):
                 raise UnreadableFileError(outcome)
             return outcome
         raise AssertionError("unreachable")
 
+    def _read(self, request: tuple[object, ...]) -> FileSummary | str:
+        """One reader's answer; a reader that fails is stopped and not given back."""
+        reader = self._take()
+        time_limit_s = self.time_limit_s
+        try:
+            outcome = reader.read(request, time_limit_s)
+        except TimeoutError:
+            reader.stop()
+            self._give_back(None)
+            raise UnreadableFileError(too_long(time_limit_s)) from None
+        except BaseException:
+            reader.stop()
+            self._give_back(None)
+            raise
+        self._give_back(reader)
+        return outcome
+
     def start(self) -> None:
-        """Start the helper now and let it import the reader, rather than on the first
-        upload (a second of processor, which twenty uploads at once would wait for)."""
-        self._current_pool().submit(summarise, b"", "warm-up.csv", None, None).result()
+        """Start the readers now and let them import the reader, rather than on the first
+        uploads (a second of processor each, which twenty uploads at once would wait for)."""
+        with self._lock:
+            missing = self.processes - self._busy - len(self._idle)
+        warmers = [
+            threading.Thread(target=self._warm_up, name="chamberlab-file-check-warm-up")
+            for _ in range(max(missing, 0))
+        ]
+        for thread in warmers:
+            thread.start()
+        for thread in warmers:
+            thread.join()
+
+    def _warm_up(self) -> None:
+        # The empty file is refused, as it should be: the reader is ready.
+        with contextlib.suppress(UnreadableFileError):
+            self.check(b"", filename="warm-up.csv", column_map=None, initial_circumference_mm=None)
 
     def close(self) -> None:
         with self._lock:
-            pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            idle, self._idle = self._idle, []
+        for reader in idle:
+            reader.stop()
 
 
 FILE_CHECKER = FileChecker()

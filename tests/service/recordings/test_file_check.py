@@ -30,7 +30,7 @@ def niceness(pid: int) -> int:
 
 
 def helper_pids(checker: FileChecker) -> list[int]:
-    return list(checker._current_pool()._processes)
+    return checker.pids()
 
 
 def test_a_file_reads_in_the_helper_as_in_the_analysis(checker: FileChecker, fast_csv: bytes):
@@ -69,13 +69,11 @@ def test_a_reader_that_dies_is_replaced(checker: FileChecker, fast_csv: bytes):
     assert helper_pids(checker) != [first]
 
 
-def test_a_reader_that_takes_too_long_is_stopped(
-    checker: FileChecker, fast_csv: bytes, monkeypatch: pytest.MonkeyPatch
-):
-    monkeypatch.setattr(file_check, "CHECK_TIMEOUT_S", 0.001)
-    with pytest.raises(UnreadableFileError, match="took longer than"):
+def test_a_reader_that_takes_too_long_is_stopped(checker: FileChecker, fast_csv: bytes):
+    checker.configure(processes=checker.processes, time_limit_s=0.001)
+    with pytest.raises(UnreadableFileError, match="takes too long to read here; export it as CSV"):
         checker.check(fast_csv, filename="a.csv", column_map=None, initial_circumference_mm=None)
-    monkeypatch.undo()
+    checker.configure(processes=checker.processes, time_limit_s=file_check.CHECK_TIMEOUT_S)
     assert (
         checker.check(
             fast_csv, filename="a.csv", column_map=None, initial_circumference_mm=None
