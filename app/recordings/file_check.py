@@ -38,6 +38,9 @@ HELPER_NICENESS = 10
 CHECK_TIMEOUT_S = 20.0
 TOO_LONG = "this file takes too long to read here; export it as CSV"
 STOP_TIMEOUT_S = 5.0
+# A new reader imports the reader's libraries before it is ready (seconds on a busy host).
+START_TIMEOUT_S = 120.0
+READY = "ready"
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,7 @@ def serve(connection: Connection, niceness: int, server_pid: int) -> None:
     # follows that thread) cannot be used: the reader watches the server's pid instead.
     die_with_parent(server_pid, death_signal=False)
     os.nice(niceness)
+    connection.send(READY)  # imported and ready: a file's time limit starts from here
     while True:
         try:
             request = connection.recv()
@@ -119,6 +123,9 @@ class Reader:
         )
         self.process.start()
         child_end.close()
+        if not (self.connection.poll(START_TIMEOUT_S) and self.connection.recv() == READY):
+            self.stop()
+            raise EOFError("the file reader did not start")
 
     @property
     def pid(self) -> int | None:
