@@ -19,8 +19,16 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import annotated_types
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidatorFunctionWrapHandler,
+    WrapValidator,
+)
 from pydantic.fields import FieldInfo
+from pydantic_core import PydanticCustomError
 
 from app.core.schemas import Text
 from app.core.validation import parse_pressures
@@ -29,6 +37,35 @@ from estimator.analysis import AnalysisParams
 from estimator.geometry import Geometry
 
 PositiveMm = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+def range_named(high: float, unit: str) -> WrapValidator:
+    """A positive number's bounds checked with the range named in the refusal.
+
+    The upper bounds are physical and generous for any human limb and any chamber: a
+    value beyond them is a typing slip (or an attack), refused at the door rather than
+    failing the analysis with an internal error.
+    """
+
+    def in_range(value: Any, handler: ValidatorFunctionWrapHandler) -> Any:
+        try:
+            return handler(value)
+        except ValidationError:
+            raise PydanticCustomError(
+                "out_of_range",
+                "must be a number above 0 and at most {high}{unit}",
+                {"high": f"{high:g}", "unit": f" {unit}" if unit else ""},
+            ) from None
+
+    return WrapValidator(in_range)
+
+
+CircumferenceMm = Annotated[
+    float, Field(gt=0, le=2000, allow_inf_nan=False), range_named(2000, "mm")
+]
+RadiusMm = Annotated[float, Field(gt=0, le=320, allow_inf_nan=False), range_named(320, "mm")]
+ChamberMm = Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False), range_named(1000, "mm")]
+PressureMmhg = Annotated[float, Field(gt=0, le=300, allow_inf_nan=False), range_named(300, "mmHg")]
 ESTIMATOR_DEFAULTS = AnalysisParams()
 PRESSURES_MAX_CHARS = 200
 
@@ -66,7 +103,7 @@ class AnalysisParameters(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     circumference_mm: Annotated[
-        PositiveMm | None,
+        CircumferenceMm | None,
         Shown(
             "Circumference C₀ (tape)",
             "Tape circumference C_0, if given",
@@ -79,7 +116,7 @@ class AnalysisParameters(BaseModel):
         ),
     ] = None
     re_mm: Annotated[
-        PositiveMm | None,
+        RadiusMm | None,
         Shown(
             "Outer radius R_e",
             "Outer radius R_e, if given",
@@ -91,7 +128,7 @@ class AnalysisParameters(BaseModel):
         ),
     ] = None
     r0_mm: Annotated[
-        PositiveMm | None,
+        RadiusMm | None,
         Shown(
             "Core radius R₀",
             "Core radius R_0, if given",
@@ -102,7 +139,7 @@ class AnalysisParameters(BaseModel):
         ),
     ] = None
     thickness_mm: Annotated[
-        PositiveMm | None,
+        RadiusMm | None,
         Shown(
             "Layer thickness R_e − R₀",
             "Tissue layer R_e − R_0, if given",
@@ -113,9 +150,9 @@ class AnalysisParameters(BaseModel):
             group="core size",
         ),
     ] = None
-    b_mm: Annotated[PositiveMm, Shown("Drainage length b", "Drainage length b", unit="mm")] = 30.0
+    b_mm: Annotated[ChamberMm, Shown("Drainage length b", "Drainage length b", unit="mm")] = 30.0
     chamber_width_mm: Annotated[
-        PositiveMm, Shown("Chamber width W", "Chamber width W", unit="mm")
+        ChamberMm, Shown("Chamber width W", "Chamber width W", unit="mm")
     ] = 90.0
     test: Annotated[
         ChamberTest,
@@ -130,6 +167,7 @@ class AnalysisParameters(BaseModel):
     m: Annotated[
         float,
         Field(gt=0, le=1, allow_inf_nan=False),
+        range_named(1, ""),
         Shown(
             "Calibration constant M",
             "Calibration constant M (eq. 22)",
@@ -137,7 +175,7 @@ class AnalysisParameters(BaseModel):
         ),
     ] = ESTIMATOR_DEFAULTS.m
     pressures_mmhg: Annotated[
-        tuple[PositiveMm, ...] | None,
+        tuple[PressureMmhg, ...] | None,
         Shown(
             "Protocol pressures",
             "Protocol pressures used without a pressure channel, ';' separated",
