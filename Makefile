@@ -9,20 +9,26 @@ STAMP  := $(VENV)/.installed
 
 CHROMIUM := /usr/bin/chromium
 
+# Where `make run` listens: `make run PORT=8100 HOST=0.0.0.0`.
+HOST = 127.0.0.1
+PORT = 8000
+
 .PHONY: run test lint install browser
 
+# The first install takes a few minutes; pip prints each package as it comes.
 $(STAMP): pyproject.toml
+	@echo "Installing chamberlab and its dependencies into $(VENV) (a few minutes the first time)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install -e '.[dev]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
 # The embedded default: SQLite under ./var, analyses in-process, the demo clinic
-# seeded on first start (its users and passwords are printed), on port 8000.
+# seeded on first start (its users and passwords are printed), on $(HOST):$(PORT).
 run: $(STAMP)
-	$(BIN)/chamberlab serve --host 127.0.0.1 --port 8000
+	$(BIN)/chamberlab serve --host $(HOST) --port $(PORT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -9,6 +9,11 @@ release, then ``serve`` and one or more ``worker`` processes.
 from __future__ import annotations
 
 import argparse
+import logging
+import socket
+import threading
+import time
+from collections.abc import Callable
 
 from app.core.errors import ConfigurationError
 
@@ -16,6 +21,8 @@ USER_ERRORS: tuple[type[Exception], ...] = (ConfigurationError,)
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8000
+
+logger = logging.getLogger("chamberlab.serve")
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -54,13 +61,62 @@ def migrate_command(_args: argparse.Namespace) -> int:
     return 0
 
 
+def step(message: str) -> None:
+    """One line of the start's progress, shown at once (the first start takes a while)."""
+    print(f"chamberlab: {message}", flush=True)
+
+
+def banner(host: str, port: int) -> str:
+    return f"chamberlab serving on http://{host}:{port}  (API docs: /api/v1/docs)"
+
+
+def port_answers(host: str, port: int) -> bool:
+    """Whether something accepts connections on ``host:port`` (all addresses: loopback)."""
+    address = "127.0.0.1" if host in ("0.0.0.0", "") else "::1" if host == "::" else host
+    try:
+        with socket.create_connection((address, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def announce_when_listening(
+    host: str,
+    port: int,
+    listening: Callable[[], bool],
+    stopped: Callable[[], bool],
+    then: Callable[[], object] | None = None,
+) -> threading.Thread:
+    """Print the banner from a thread once ``listening()`` holds, so that the address is
+    shown only when it answers (nothing if the server stops first); then run ``then``."""
+
+    def wait() -> None:
+        while not stopped():
+            if listening():
+                print(banner(host, port), flush=True)
+                if then is not None:
+                    then()
+                return
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=wait, name="chamberlab-banner", daemon=True)
+    thread.start()
+    return thread
+
+
 def serve_command(args: argparse.Namespace) -> int:
+    step("loading")
     import uvicorn
 
     from app.analysis.job import ANALYSIS_JOB
     from app.core.config import get_settings
     from app.core.migrate import prepare_database
-    from app.demo.seed import print_demo_credentials, seed_demo_clinic
+    from app.demo.seed import (
+        demo_patients_pending,
+        print_demo_credentials,
+        seed_demo_patients,
+        seed_demo_users,
+    )
     from app.jobs.dispatcher import app_dispatcher
     from app.main import SERVER_FACTORY, server_app
 
@@ -72,26 +128,61 @@ def serve_command(args: argparse.Namespace) -> int:
             "--workers above 1 needs CHAMBERLAB_REDIS_URL: without a broker the analyses run "
             "inside the one server process"
         )
+    step("migrating the database" if settings.is_sqlite else "checking the database schema")
     prepare_database(settings)
-    print(f"chamberlab serving on http://{args.host}:{args.port}  (API docs: /api/v1/docs)")
     if args.workers > 1:
-        # Each process builds its own app from the environment's settings.
-        uvicorn.run(
-            SERVER_FACTORY,
-            factory=True,
-            host=args.host,
-            port=args.port,
-            workers=args.workers,
-            log_level="info",
+        step(f"starting {args.workers} server processes")
+        done = threading.Event()
+        announce_when_listening(
+            args.host, args.port, lambda: port_answers(args.host, args.port), done.is_set
         )
+        # Each process builds its own app from the environment's settings.
+        try:
+            uvicorn.run(
+                SERVER_FACTORY,
+                factory=True,
+                host=args.host,
+                port=args.port,
+                workers=args.workers,
+                log_level="info",
+            )
+        finally:
+            done.set()
         return 0
+    step("building the application")
     app = server_app(settings)
     dispatcher = app_dispatcher(app)
     if settings.seeds_demo_clinic:
-        dispatcher.dispatch(ANALYSIS_JOB, seed_demo_clinic(settings))
+        seed_demo_users(settings)
         print_demo_credentials()
+    server = uvicorn.Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info"))
+
+    def seed_in_background() -> None:
+        # Synthesising the recordings takes seconds: the server answers meanwhile.
+        step("seeding the demo clinic's patients and recordings (in the background, once)")
+        try:
+            run_ids = seed_demo_patients(settings)
+        except Exception:
+            if server.should_exit:
+                step("the demo clinic's seeding stopped with the server; it goes on next start")
+            else:
+                logger.exception("the demo clinic could not be seeded")
+            return
+        dispatcher.dispatch(ANALYSIS_JOB, run_ids)
+        step(f"demo clinic seeded: its {len(run_ids)} recordings are being analysed")
+
+    step(f"starting the server on {args.host}:{args.port}")
+    announce_when_listening(
+        args.host,
+        args.port,
+        lambda: server.started,
+        lambda: server.should_exit,
+        then=seed_in_background
+        if settings.seeds_demo_clinic and demo_patients_pending(settings)
+        else None,
+    )
     try:
-        uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+        server.run()
     finally:
         dispatcher.stop()
     return 0

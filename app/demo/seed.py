@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
@@ -22,6 +23,7 @@ from app.identity.models import User
 from app.identity.roles import Role
 from app.identity.schemas import UserCreate
 from app.identity.service import create_user, find_user_by_email
+from app.patients.models import Patient
 from app.patients.schemas import PatientCreate
 from app.patients.service import create_patient
 from app.recordings.models import ChamberTest, Limb
@@ -83,6 +85,7 @@ FIRST_VISIT = datetime(2026, 1, 12, 9, 30, tzinfo=UTC)
 VISIT_INTERVAL = timedelta(days=28)
 CIRCUMFERENCE_MM = {True: 600.0, False: 520.0}
 R0_MM = 60.0
+DEMO_SEEDED_MARKER = "demo-clinic-seeded"  # in the data directory
 
 
 def synthetic_csv(params: DemoParameters) -> bytes:
@@ -166,26 +169,53 @@ def _seed_patient(
     return run_ids
 
 
-def seed_demo_clinic(settings: Settings) -> list[int]:
-    """Create the demo clinic unless it exists; return the analysis runs it queued."""
-    store = RawFileStore(settings.data_dir)
+def seed_demo_users(settings: Settings) -> None:
+    """Create the demo users unless they exist (a second)."""
     with session_factory(settings.database_url)() as session:
         if find_user_by_email(session=session, email=DEMO_USERS[0].email) is not None:
-            return []
-        users = {
-            demo.role: create_user(
+            return
+        for demo in DEMO_USERS:
+            create_user(
                 session=session,
                 data=UserCreate(
                     email=demo.email, name=demo.name, roles=[demo.role], password=demo.password
                 ),
                 actor=None,
             )
-            for demo in DEMO_USERS
-        }
+
+
+def demo_patients_pending(settings: Settings) -> bool:
+    """Whether the demo patients are still to be seeded (once: a file records that they were)."""
+    return not (settings.data_dir / DEMO_SEEDED_MARKER).exists()
+
+
+def seed_demo_patients(settings: Settings) -> list[int]:
+    """The demo patients with their visits and recordings, synthesised (some seconds, which
+    the first start spends in the background); return the analysis runs queued.
+
+    A seeding cut short (the server stopped) goes on at the next start with the patients
+    still missing; once all are there it is never done again.
+    """
+    if not demo_patients_pending(settings):
+        return []
+    store = RawFileStore(settings.data_dir)
+    with session_factory(settings.database_url)() as session:
+        clinician = find_user_by_email(session=session, email=DEMO_USERS[0].email)
+        if clinician is None:
+            raise LookupError("the demo users are seeded before their patients")
+        seeded = set(session.scalars(select(Patient.study_code)))
         run_ids = []
         for number, demo in enumerate(DEMO_PATIENTS):
-            run_ids += _seed_patient(session, store, demo, users[Role.CLINICIAN], seed=100 * number)
+            if demo.study_code not in seeded:
+                run_ids += _seed_patient(session, store, demo, clinician, seed=100 * number)
+    (settings.data_dir / DEMO_SEEDED_MARKER).write_text("the demo clinic was seeded\n")
     return run_ids
+
+
+def seed_demo_clinic(settings: Settings) -> list[int]:
+    """Create the demo clinic unless it exists; return the analysis runs it queued."""
+    seed_demo_users(settings)
+    return seed_demo_patients(settings)
 
 
 def print_demo_credentials() -> None:

@@ -148,8 +148,9 @@ class FileChecker:
 
     def start(self) -> None:
         """Start the helper now and let it import the reader, rather than on the first
-        upload (a second of processor, which twenty uploads at once would wait for)."""
-        self._current_pool().submit(summarise, b"", "warm-up.csv", None, None).result()
+        upload (a second of processor, which twenty uploads at once would wait for).
+        Not waited for: the server opens its port meanwhile (a first check queues behind)."""
+        self._current_pool().submit(summarise, b"", "warm-up.csv", None, None)
 
     def close(self) -> None:
         with self._lock:
