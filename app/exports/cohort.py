@@ -9,9 +9,7 @@ are.
 
 from __future__ import annotations
 
-import csv
-import io
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -30,6 +28,7 @@ from app.exports.columns import (
     HEADER,
     LATEST_CALIBRATION,
     RESULTS,
+    TEXT_COLUMNS,
     dictionary_rows,
 )
 from app.jobs.models import RunStatus
@@ -88,20 +87,30 @@ def audit_export(*, session: Session, user: Actor, detail: str) -> None:
     session.commit()
 
 
+def csv_cell(value: Any) -> str:
+    """One cell: text always quoted (so that neither ',' nor ';' splits it), numbers bare,
+    None empty; as PostgreSQL's COPY writes them with ``FORCE_QUOTE`` on the text columns."""
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return '"' + value.replace('"', '""') + '"'
+    return str(value)
+
+
 def csv_text(rows: Iterable[Iterable[Any]]) -> Iterator[str]:
-    """CSV text in chunks of ``ROWS_PER_CHUNK`` rows (None as an empty cell)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
+    """CSV text in chunks of ``ROWS_PER_CHUNK`` rows."""
+    lines: list[str] = []
     for count, row in enumerate(rows, start=1):
-        writer.writerow(row)
+        lines.append(",".join(csv_cell(value) for value in row) + "\n")
         if count % ROWS_PER_CHUNK == 0:
-            yield buffer.getvalue()
-            buffer.seek(0)
-            buffer.truncate()
-    yield buffer.getvalue()
+            yield "".join(lines)
+            lines = []
+    yield "".join(lines)
 
 
-def _postgres_copy(session: Session, query: Select[*tuple[Any, ...]]) -> Iterator[bytes]:
+def _postgres_copy(
+    session: Session, query: Select[*tuple[Any, ...]], quoted: Sequence[str]
+) -> Iterator[bytes]:
     sql = query.compile(session.get_bind(), compile_kwargs={"literal_binds": True})
     driver = session.connection().connection.driver_connection
     if driver is None:
@@ -109,7 +118,7 @@ def _postgres_copy(session: Session, query: Select[*tuple[Any, ...]]) -> Iterato
     cursor = driver.cursor()
     # The rows are sorted whole; let the sort stay in memory rather than spill to disk.
     cursor.execute(f"SET LOCAL work_mem = '{EXPORT_WORK_MEM}'")
-    copy_sql = f"COPY ({sql}) TO STDOUT WITH (FORMAT csv)"
+    copy_sql = f"COPY ({sql}) TO STDOUT WITH (FORMAT csv, FORCE_QUOTE ({', '.join(quoted)}))"
     with cursor.copy(copy_sql) as copy:
         # COPY hands over about a row at a time; the response gets larger pieces.
         pending: list[bytes] = []
@@ -128,12 +137,18 @@ def stream_cohort(sessions: sessionmaker[Session], filters: CohortFilter) -> Ite
     """The cohort CSV, read with its own session so that it outlives the request's."""
     yield next(csv_text([HEADER]))
     with sessions() as session:
-        query = cohort_query(filters)
-        if session.get_bind().dialect.name == "postgresql":
-            yield from _postgres_copy(session, query)
-        else:
-            rows = session.execute(query, execution_options={"yield_per": ROWS_PER_CHUNK})
-            yield from csv_text(rows)
+        yield from query_csv(session, cohort_query(filters), TEXT_COLUMNS)
+
+
+def query_csv(
+    session: Session, query: Select[*tuple[Any, ...]], quoted: Sequence[str]
+) -> Iterator[str | bytes]:
+    """The query's rows as CSV, the columns named in ``quoted`` (those holding text) quoted."""
+    if session.get_bind().dialect.name == "postgresql":
+        yield from _postgres_copy(session, query, quoted)
+    else:
+        rows = session.execute(query, execution_options={"yield_per": ROWS_PER_CHUNK})
+        yield from csv_text(rows)
 
 
 def data_dictionary() -> Iterator[str]:

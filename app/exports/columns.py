@@ -286,6 +286,8 @@ COLUMNS: tuple[ExportColumn, ...] = (
 )
 
 HEADER = tuple(column.name for column in COLUMNS)
+# The columns whose cells are text, quoted in the CSV whatever they hold.
+TEXT_COLUMNS = tuple(column.name for column in COLUMNS if column.kind in ("text", "boolean"))
 DICTIONARY_HEADER = ("column", "type", "unit", "description")
 
 

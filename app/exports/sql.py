@@ -8,10 +8,13 @@ for spreadsheets, all in SQL.
 
 from __future__ import annotations
 
+import re
+import sqlite3
 from typing import Any
 
-from sqlalchemy import Float, Integer, SQLColumnExpression, String, case, func, literal
+from sqlalchemy import Float, Integer, SQLColumnExpression, String, case, event, func, literal
 from sqlalchemy.ext.compiler import compiles
+from sqlalchemy.pool import Pool
 from sqlalchemy.sql import ColumnElement
 from sqlalchemy.sql.expression import FunctionElement
 from sqlalchemy.types import TypeEngine
@@ -21,6 +24,9 @@ from app.core.units import SECONDS_PER_DAY
 # A text cell starting with one of these would be read as a formula (a tab or
 # carriage return is skipped by some spreadsheets before they look).
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+# Where a spreadsheet may begin a new cell inside a text: after either separator
+# (German and French Excel split on ';'), a quote or a line break.
+CELL_BOUNDARIES = (",", ";", '"', "\n", "\r")
 DAYS_DECIMALS = 3
 
 
@@ -167,11 +173,62 @@ def _days_sqlite(element: DaysBetween, compiler: Any, **kw: Any) -> str:
     return f"round(julianday({later}) - julianday({earlier}), {DAYS_DECIMALS})"
 
 
+# Before every formula start at a cell boundary inside a text: an apostrophe. (A
+# lookahead, so that a run of carriage returns, each boundary and start, is each seen;
+# '-' first in its bracket, where both dialects read it as itself, not as a range.)
+UNSAFE_PATTERN = (
+    "(["
+    + "".join(CELL_BOUNDARIES)
+    + "])(?=[-"
+    + "".join(c for c in FORMULA_STARTS if c != "-")
+    + "])"
+)
+_UNSAFE = re.compile(UNSAFE_PATTERN)
+REPLACEMENT = "\\1'"  # the boundary found, then the apostrophe
+SQLITE_SAFE_TEXT = "chamberlab_safe_text"
+
+
+def defuse(text: str | None) -> str | None:
+    """``text`` with an apostrophe before each formula start that follows a cell boundary."""
+    return None if text is None else _UNSAFE.sub(REPLACEMENT, text)
+
+
+@event.listens_for(Pool, "connect")
+def _register_sqlite_function(dbapi_connection: Any, _record: Any) -> None:
+    # SQLite has no regular expressions of its own: it calls ``defuse``.
+    if isinstance(dbapi_connection, sqlite3.Connection):
+        dbapi_connection.create_function(SQLITE_SAFE_TEXT, 1, defuse, deterministic=True)
+
+
+class DefusedBoundaries(FunctionElement):
+    """The text with an apostrophe before each formula start after a cell boundary
+    (``defuse``; a regular expression on PostgreSQL, the same one in Python on SQLite)."""
+
+    type = String()
+    inherit_cache = True
+
+
+@compiles(DefusedBoundaries, "postgresql")
+def _safe_text_pg(element: DefusedBoundaries, compiler: Any, **kw: Any) -> str:
+    text = compiler.process(element.clauses, **kw)
+    pattern = compiler.process(literal(UNSAFE_PATTERN), **kw)
+    replacement = compiler.process(literal(REPLACEMENT), **kw)
+    return f"regexp_replace({text}, {pattern}, {replacement}, 'g')"
+
+
+@compiles(DefusedBoundaries, "sqlite")
+def _safe_text_sqlite(element: DefusedBoundaries, compiler: Any, **kw: Any) -> str:
+    return f"{SQLITE_SAFE_TEXT}({compiler.process(element.clauses, **kw)})"
+
+
 def safe_text(expression: SQLColumnExpression[Any]) -> ColumnElement[Any]:
-    """Text that a spreadsheet shows and never executes: a formula start gets an apostrophe."""
+    """Text that a spreadsheet shows and never executes, whichever separator it splits on
+    (German and French Excel split on ';'): an apostrophe before a formula start at the
+    start of the text and after every cell boundary; nothing else changes."""
+    defused = DefusedBoundaries(expression)
     return case(
-        (func.substr(expression, 1, 1).in_(FORMULA_STARTS), literal("'") + expression),
-        else_=expression,
+        (func.substr(expression, 1, 1).in_(FORMULA_STARTS), literal("'") + defused),
+        else_=defused,
     )
 
 

@@ -36,8 +36,15 @@ def neutralised(engine: Engine, text: str) -> str:
 
 
 def test_formula_payloads_are_defused(engine: Engine) -> None:
-    for payload in ('=HYPERLINK("http://x")', "+1+1", "-2+3", "@SUM(A1)", "\t=1", "\r=1"):
+    for payload in ('=HYPERLINK("http://x")', "+1+1", "-2+3", "@SUM(A1)", "\t=1"):
         assert neutralised(engine, payload) == "'" + payload
+    # A carriage return may also end the cell (a line break): what follows is defused too.
+    assert neutralised(engine, "\r=1") == "'\r'=1"
+    # After a separator, for spreadsheets that split on ';' (or ','), and after a quote.
+    assert neutralised(engine, "Lymphoedema;=cmd|' /C calc'!A0;") == (
+        "Lymphoedema;'=cmd|' /C calc'!A0;"
+    )
+    assert neutralised(engine, 'a,"@SUM(A1)') == "a,\"'@SUM(A1)"
 
 
 def test_plain_text_is_kept(engine: Engine) -> None:
@@ -51,6 +58,6 @@ def test_no_text_cell_starts_a_formula(engine: Engine) -> None:
     def check(text: str) -> None:
         out = neutralised(engine, text)
         assert not out.startswith(FORMULA_STARTS)
-        assert out in {text, "'" + text}  # only the apostrophe is ever added
+        assert out.replace("'", "") == text.replace("'", "")  # only apostrophes are added
 
     check()
