@@ -35,10 +35,12 @@ from app.trends.api import router as trends_router
 from app.uploads.api import router as uploads_router
 from app.uploads.slots import UploadSlots
 from app.visits.api import router as visits_router
+from app.web.api_docs import mount_api_docs
 from app.web.headers import SecurityHeaders
 from estimator import __version__
 
 API_PREFIX = "/api/v1"
+DOCS_URL = f"{API_PREFIX}/docs"
 
 ROUTERS = (
     auth_router,
@@ -178,10 +180,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version=__version__,
         description="Patients, visits, chamber-test recordings and their tissue analysis.",
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url=f"{API_PREFIX}/docs",
-        swagger_ui_oauth2_redirect_url=f"{API_PREFIX}/docs/oauth2-redirect",
+        docs_url=None,  # served by mount_api_docs, without a CDN
         redoc_url=None,
     )
+    mount_api_docs(app, docs_url=DOCS_URL)
     app.state.settings = settings or get_settings()
     app.state.job_kinds = JOB_KINDS  # what the dispatcher runs (app_dispatcher)
     app.state.upload_slots = UploadSlots(app.state.settings.upload_concurrency)
