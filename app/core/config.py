@@ -40,6 +40,8 @@ class Settings(BaseSettings):
     seed_demo: bool = True
     # After every succeeded analysis: nothing, a check against the model, or a calibration.
     auto_simulation: Literal["off", "check", "calibration"] = "off"
+    # Printed at the head of every report for the patient record.
+    clinic_name: str = Field(default="chamberlab clinic", min_length=1, max_length=120)
 
     @model_validator(mode="after")
     def _refuse_weak_production_secret(self) -> Settings:

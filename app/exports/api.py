@@ -1,4 +1,5 @@
-"""Export API: the pseudonymous cohort CSV and its data dictionary (admins only)."""
+"""Export API: the pseudonymous cohort CSV and its data dictionary (admins only), and a
+recording's report for the patient record (PDF)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,15 @@ from datetime import UTC, date, datetime, time
 from typing import Annotated, Any
 
 from fastapi import APIRouter
-from fastapi.responses import StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 
 from app.core.db import session_factory
 from app.core.deps import SessionDep, SettingsDep
-from app.core.schemas import Text
+from app.core.schemas import EntityId, Text
 from app.exports.cohort import CohortFilter, audit_export, data_dictionary, stream_cohort
-from app.identity.deps import AdminUser
+from app.exports.report import gather_report
+from app.exports.report_pdf import render_report
+from app.identity.deps import AdminUser, StaffUser
 from app.patients.models import IslStage
 
 router = APIRouter(tags=["exports"])
@@ -81,3 +84,30 @@ def export_cohort(
 )
 def export_data_dictionary(user: AdminUser) -> StreamingResponse:
     return csv_response(data_dictionary(), "data-dictionary.csv")
+
+
+PDF_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"application/pdf": {}}, "description": "One A4 page of PDF"}
+}
+
+
+@router.get(
+    "/recordings/{recording_id}/report.pdf",
+    response_class=Response,
+    responses=PDF_RESPONSE,
+    summary="The recording's report for the patient record: one A4 page (the print is audited)",
+)
+def recording_report_pdf(
+    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+) -> Response:
+    """The reported run's μ and k with their intervals, baseline and other-leg comparisons,
+    the leg's course, the findings; identifying fields for clinical roles only."""
+    report = gather_report(
+        session=session, recording_id=recording_id, user=user, clinic_name=settings.clinic_name
+    )
+    filename = f"chamberlab-report-{report.patient.study_code}-recording{recording_id}.pdf"
+    return Response(
+        render_report(report),
+        media_type="application/pdf",
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
