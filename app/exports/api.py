@@ -8,12 +8,13 @@ from datetime import UTC, date, datetime, time
 from typing import Annotated, Any
 
 from fastapi import APIRouter
-from fastapi.responses import Response, StreamingResponse
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
 from app.core.db import session_factory
 from app.core.deps import SessionDep, SettingsDep
 from app.core.schemas import EntityId, Text
 from app.exports.cohort import CohortFilter, audit_export, data_dictionary, stream_cohort
+from app.exports.fhir import patient_fhir, recording_fhir
 from app.exports.report import gather_report
 from app.exports.report_pdf import render_report
 from app.identity.deps import AdminUser, StaffUser
@@ -111,3 +112,42 @@ def recording_report_pdf(
         media_type="application/pdf",
         headers={"Content-Disposition": f'attachment; filename="{filename}"'},
     )
+
+
+FHIR_MEDIA_TYPE = "application/fhir+json"
+FHIR_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {FHIR_MEDIA_TYPE: {}}, "description": "A FHIR R4 resource (JSON)"}
+}
+
+
+@router.get(
+    "/recordings/{recording_id}/fhir",
+    response_class=JSONResponse,
+    responses=FHIR_RESPONSE,
+    summary="FHIR R4 DiagnosticReport: the report PDF and the Observations of μ and k",
+)
+def recording_fhir_report(
+    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+) -> JSONResponse:
+    """The reported run; identifying patient data for clinical roles only (audited)."""
+    report = gather_report(
+        session=session,
+        recording_id=recording_id,
+        user=user,
+        clinic_name=settings.clinic_name,
+        printed=False,
+    )
+    resource = recording_fhir(session=session, report=report, pdf=render_report(report), user=user)
+    return JSONResponse(resource, media_type=FHIR_MEDIA_TYPE)
+
+
+@router.get(
+    "/patients/{patient_id}/fhir",
+    response_class=JSONResponse,
+    responses=FHIR_RESPONSE,
+    summary="FHIR R4 Bundle of the patient's reported results",
+)
+def patient_fhir_bundle(patient_id: EntityId, user: StaffUser, session: SessionDep) -> JSONResponse:
+    """Per recording its reported run; identifying data for clinical roles only (audited)."""
+    bundle = patient_fhir(session=session, patient_id=patient_id, user=user)
+    return JSONResponse(bundle, media_type=FHIR_MEDIA_TYPE)

@@ -83,9 +83,10 @@ def _visit_of(visits: list[TrendVisit], visit_id: int) -> TrendVisit | None:
 
 
 def gather_report(
-    *, session: Session, recording_id: int, user: User, clinic_name: str
+    *, session: Session, recording_id: int, user: User, clinic_name: str, printed: bool = True
 ) -> RecordingReport:
-    """Everything the report shows; the print is audited (committed before it is sent)."""
+    """Everything the report shows; the print is audited (committed before it is sent),
+    unless ``printed`` is False: the caller sends it on otherwise, and audits that."""
     recording, visit = get_recording(session=session, recording_id=recording_id, user=user)
     run = reported_run(session, recording.id)
     stored = StoredAnalysis.read(run.result)
@@ -103,16 +104,8 @@ def gather_report(
         for p in v.limbs
         if p.limb == recording.limb
     ]
-    record_event(
-        session,
-        actor=user,
-        action="export",  # a print leaves the system as an export does
-        entity_type="report",
-        entity_id=recording.id,
-        patient_id=patient.id,
-        detail=f"printed: recording report PDF of analysis run {run.id}",
-    )
-    session.commit()
+    if printed:
+        audit_print(session, user, recording.id, patient.id, run.id)
     return RecordingReport(
         clinic_name=clinic_name,
         patient=patient,
@@ -128,3 +121,18 @@ def gather_report(
         printed_at=utcnow(),
         printed_by=user.name,
     )
+
+
+def audit_print(
+    session: Session, user: User, recording_id: int, patient_id: int, run_id: int
+) -> None:
+    record_event(
+        session,
+        actor=user,
+        action="export",  # a print leaves the system as an export does
+        entity_type="report",
+        entity_id=recording_id,
+        patient_id=patient_id,
+        detail=f"printed: recording report PDF of analysis run {run_id}",
+    )
+    session.commit()
