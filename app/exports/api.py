@@ -13,6 +13,7 @@ from fastapi.responses import JSONResponse, Response, StreamingResponse
 from app.core.db import session_factory
 from app.core.deps import SessionDep, SettingsDep
 from app.core.schemas import EntityId, Text
+from app.exports import redcap
 from app.exports.cohort import CohortFilter, audit_export, data_dictionary, stream_cohort
 from app.exports.fhir import patient_fhir, recording_fhir
 from app.exports.report import gather_report
@@ -151,3 +152,54 @@ def patient_fhir_bundle(patient_id: EntityId, user: StaffUser, session: SessionD
     """Per recording its reported run; identifying data for clinical roles only (audited)."""
     bundle = patient_fhir(session=session, patient_id=patient_id, user=user)
     return JSONResponse(bundle, media_type=FHIR_MEDIA_TYPE)
+
+
+@router.get(
+    "/exports/redcap.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="The cohort in REDCap's flat import format: one row per patient and visit event",
+)
+def export_redcap(
+    user: AdminUser,
+    session: SessionDep,
+    settings: SettingsDep,
+    dates: redcap.DateMode = redcap.DateMode.NONE,
+    visit_from: date | None = None,
+    visit_to: date | None = None,
+    diagnosis: Annotated[str, Text(120)] | None = None,
+    stage: IslStage | None = None,
+) -> StreamingResponse:
+    """Each leg's reported run; ``dates=date-shifted`` adds the visit dates, shifted per
+    patient by a secret 0–364 days (the same in every export), otherwise no dates."""
+    filters = CohortFilter(
+        visit_from=at(visit_from, time.min),
+        visit_to=at(visit_to, time.max),
+        diagnosis=diagnosis,
+        stage=stage.value if stage else None,
+    )
+    audit_export(
+        session=session,
+        user=user,
+        detail=(
+            f"redcap.csv dates={dates.value} visit_from={visit_from} visit_to={visit_to} "
+            f"diagnosis={diagnosis!r} stage={filters.stage}"
+        ),
+    )
+    lines = redcap.redcap_csv(
+        session=session,
+        filters=filters,
+        dates=dates,
+        secret_key=settings.secret_key.get_secret_value(),
+    )
+    return csv_response(lines, "redcap.csv")
+
+
+@router.get(
+    "/exports/redcap-data-dictionary.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="REDCap's data dictionary for redcap.csv, in REDCap's own column layout",
+)
+def export_redcap_dictionary(user: AdminUser) -> StreamingResponse:
+    return csv_response(redcap.data_dictionary(), "redcap-data-dictionary.csv")

@@ -13,7 +13,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import fastapi_offline
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -45,8 +45,9 @@ def mount_api_docs(app: FastAPI, *, docs_url: str) -> None:
     """The page at ``docs_url`` (create the app with ``docs_url=None``) and its assets."""
     page = docs_page(app.title, app.openapi_url or "")
 
-    def api_docs() -> HTMLResponse:
+    async def api_docs(_request: Request) -> HTMLResponse:
         return HTMLResponse(page)
 
-    app.add_api_route(docs_url, api_docs, methods=["GET"], include_in_schema=False)
+    # A plain route, as FastAPI's own docs page is: no API operation, no login.
+    app.add_route(docs_url, api_docs, methods=["GET"], include_in_schema=False)
     app.mount(SWAGGER_URL, StaticFiles(directory=SWAGGER_DIR), name="swagger-ui")

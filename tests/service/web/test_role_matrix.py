@@ -61,6 +61,11 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("GET", "/patients/{patient_id}/trend"): CLINICAL,
     ("GET", "/exports/cohort.csv"): ADMIN,
     ("GET", "/exports/data-dictionary.csv"): ADMIN,
+    ("GET", "/exports/redcap.csv"): ADMIN,
+    ("GET", "/exports/redcap-data-dictionary.csv"): ADMIN,
+    ("GET", "/recordings/{recording_id}/report.pdf"): STAFF,
+    ("GET", "/recordings/{recording_id}/fhir"): STAFF,
+    ("GET", "/patients/{patient_id}/fhir"): STAFF,
 }
 
 ABSENT_ID = 2_147_483_000  # a valid id that no row has: a granted caller gets 404, not 403
