@@ -15,7 +15,8 @@ from pathlib import Path
 import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.responses import HTMLResponse
-from fastapi.staticfiles import StaticFiles
+
+from app.web.static import CompressedStatic, static_url
 
 SWAGGER_DIR = Path(fastapi_offline.__file__).parent / "static"
 # Versioned by the wheel that ships the files: cached forever, replaced on upgrade.
@@ -29,10 +30,10 @@ def docs_page(title: str, openapi_url: str) -> str:
   <meta charset="utf-8">
   <meta name="viewport" content="width=device-width, initial-scale=1">
   <title>{html.escape(title)} · API</title>
-  <link rel="icon" href="/static/favicon.svg" type="image/svg+xml">
+  <link rel="icon" href="{static_url("favicon.svg")}" type="image/svg+xml">
   <link rel="stylesheet" href="{SWAGGER_URL}/swagger-ui.css">
   <script src="{SWAGGER_URL}/swagger-ui-bundle.js" defer></script>
-  <script src="/static/js/api-docs.js" defer></script>
+  <script src="{static_url("js/api-docs.js")}" defer></script>
 </head>
 <body>
   <div id="swagger-ui" data-openapi-url="{html.escape(openapi_url)}"></div>
@@ -50,4 +51,6 @@ def mount_api_docs(app: FastAPI, *, docs_url: str) -> None:
 
     # A plain route, as FastAPI's own docs page is: no API operation, no login.
     app.add_route(docs_url, api_docs, methods=["GET"], include_in_schema=False)
-    app.mount(SWAGGER_URL, StaticFiles(directory=SWAGGER_DIR), name="swagger-ui")
+    app.mount(
+        SWAGGER_URL, CompressedStatic(directory=SWAGGER_DIR, versioned=True), name="swagger-ui"
+    )

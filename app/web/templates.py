@@ -12,6 +12,7 @@ from fastapi.templating import Jinja2Templates
 from app.web.csrf import CSRF_FIELD, csrf_token
 from app.web.numbers import format_number, format_permeability
 from app.web.paths import PLOTLY_URL, TEMPLATE_DIR
+from app.web.static import static_url
 from estimator import __version__
 
 templates = Jinja2Templates(directory=TEMPLATE_DIR)
@@ -39,6 +40,7 @@ environment.filters["local_time"] = local_time
 environment.filters["local_date"] = local_date
 environment.globals["version"] = __version__
 environment.globals["plotly_url"] = PLOTLY_URL
+environment.globals["static_url"] = static_url
 
 
 class Viewer(Protocol):
