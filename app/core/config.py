@@ -55,6 +55,8 @@ class Settings(BaseSettings):
     audit_key: SecretStr | None = None
     # Key of `chamberlab backup --encrypt` and of restoring an encrypted backup.
     backup_key: SecretStr | None = None
+    # Printed at the head of every report for the patient record.
+    clinic_name: str = Field(default="chamberlab clinic", min_length=1, max_length=120)
 
     @model_validator(mode="after")
     def _refuse_weak_production_secret(self) -> Settings:

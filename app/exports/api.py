@@ -1,4 +1,5 @@
-"""Export API: the pseudonymous cohort CSV and its data dictionary (admins only)."""
+"""Export API: the pseudonymous cohort CSV and its data dictionary (admins only), and a
+recording's report for the patient record (PDF)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,17 @@ from datetime import UTC, date, datetime, time
 from typing import Annotated, Any
 
 from fastapi import APIRouter
-from fastapi.responses import StreamingResponse
+from fastapi.responses import JSONResponse, Response, StreamingResponse
 
 from app.core.db import session_factory
 from app.core.deps import SessionDep, SettingsDep
-from app.core.schemas import Text
+from app.core.schemas import EntityId, Text
+from app.exports import redcap
 from app.exports.cohort import CohortFilter, audit_export, data_dictionary, stream_cohort
-from app.identity.deps import AdminUser
+from app.exports.fhir import patient_fhir, recording_fhir
+from app.exports.report import gather_report
+from app.exports.report_pdf import render_report
+from app.identity.deps import AdminUser, StaffUser
 from app.patients.models import IslStage
 
 router = APIRouter(tags=["exports"])
@@ -81,3 +86,120 @@ def export_cohort(
 )
 def export_data_dictionary(user: AdminUser) -> StreamingResponse:
     return csv_response(data_dictionary(), "data-dictionary.csv")
+
+
+PDF_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"application/pdf": {}}, "description": "One A4 page of PDF"}
+}
+
+
+@router.get(
+    "/recordings/{recording_id}/report.pdf",
+    response_class=Response,
+    responses=PDF_RESPONSE,
+    summary="The recording's report for the patient record: one A4 page (the print is audited)",
+)
+def recording_report_pdf(
+    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+) -> Response:
+    """The reported run's μ and k with their intervals, baseline and other-leg comparisons,
+    the leg's course, the findings; identifying fields for clinical roles only."""
+    report = gather_report(
+        session=session, recording_id=recording_id, user=user, clinic_name=settings.clinic_name
+    )
+    filename = f"chamberlab-report-{report.patient.study_code}-recording{recording_id}.pdf"
+    return Response(
+        render_report(report),
+        media_type="application/pdf",
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
+
+
+FHIR_MEDIA_TYPE = "application/fhir+json"
+FHIR_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {FHIR_MEDIA_TYPE: {}}, "description": "A FHIR R4 resource (JSON)"}
+}
+
+
+@router.get(
+    "/recordings/{recording_id}/fhir",
+    response_class=JSONResponse,
+    responses=FHIR_RESPONSE,
+    summary="FHIR R4 DiagnosticReport: the report PDF and the Observations of μ and k",
+)
+def recording_fhir_report(
+    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+) -> JSONResponse:
+    """The reported run; identifying patient data for clinical roles only (audited)."""
+    report = gather_report(
+        session=session,
+        recording_id=recording_id,
+        user=user,
+        clinic_name=settings.clinic_name,
+        printed=False,
+    )
+    resource = recording_fhir(session=session, report=report, pdf=render_report(report), user=user)
+    return JSONResponse(resource, media_type=FHIR_MEDIA_TYPE)
+
+
+@router.get(
+    "/patients/{patient_id}/fhir",
+    response_class=JSONResponse,
+    responses=FHIR_RESPONSE,
+    summary="FHIR R4 Bundle of the patient's reported results",
+)
+def patient_fhir_bundle(patient_id: EntityId, user: StaffUser, session: SessionDep) -> JSONResponse:
+    """Per recording its reported run; identifying data for clinical roles only (audited)."""
+    bundle = patient_fhir(session=session, patient_id=patient_id, user=user)
+    return JSONResponse(bundle, media_type=FHIR_MEDIA_TYPE)
+
+
+@router.get(
+    "/exports/redcap.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="The cohort in REDCap's flat import format: one row per patient and visit event",
+)
+def export_redcap(
+    user: AdminUser,
+    session: SessionDep,
+    settings: SettingsDep,
+    dates: redcap.DateMode = redcap.DateMode.NONE,
+    visit_from: date | None = None,
+    visit_to: date | None = None,
+    diagnosis: Annotated[str, Text(120)] | None = None,
+    stage: IslStage | None = None,
+) -> StreamingResponse:
+    """Each leg's reported run; ``dates=date-shifted`` adds the visit dates, shifted per
+    patient by a secret 0–364 days (the same in every export), otherwise no dates."""
+    filters = CohortFilter(
+        visit_from=at(visit_from, time.min),
+        visit_to=at(visit_to, time.max),
+        diagnosis=diagnosis,
+        stage=stage.value if stage else None,
+    )
+    audit_export(
+        session=session,
+        user=user,
+        detail=(
+            f"redcap.csv dates={dates.value} visit_from={visit_from} visit_to={visit_to} "
+            f"diagnosis={diagnosis!r} stage={filters.stage}"
+        ),
+    )
+    lines = redcap.redcap_csv(
+        session=session,
+        filters=filters,
+        dates=dates,
+        secret_key=settings.secret_key.get_secret_value(),
+    )
+    return csv_response(lines, "redcap.csv")
+
+
+@router.get(
+    "/exports/redcap-data-dictionary.csv",
+    response_class=StreamingResponse,
+    responses=CSV_RESPONSE,
+    summary="REDCap's data dictionary for redcap.csv, in REDCap's own column layout",
+)
+def export_redcap_dictionary(user: AdminUser) -> StreamingResponse:
+    return csv_response(redcap.data_dictionary(), "redcap-data-dictionary.csv")

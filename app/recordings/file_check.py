@@ -245,17 +245,14 @@ class FileChecker:
 
     def start(self) -> None:
         """Start the readers now and let them import the reader, rather than on the first
-        uploads (a second of processor each, which twenty uploads at once would wait for)."""
+        uploads (a second of processor each, which twenty uploads at once would wait for).
+        Not waited for: the server opens its port meanwhile (a first check queues behind)."""
         with self._lock:
             missing = self.processes - self._busy - len(self._idle)
-        warmers = [
-            threading.Thread(target=self._warm_up, name="chamberlab-file-check-warm-up")
-            for _ in range(max(missing, 0))
-        ]
-        for thread in warmers:
-            thread.start()
-        for thread in warmers:
-            thread.join()
+        for _ in range(max(missing, 0)):
+            threading.Thread(
+                target=self._warm_up, name="chamberlab-file-check-warm-up", daemon=True
+            ).start()
 
     def _warm_up(self) -> None:
         # The empty file is refused, as it should be: the reader is ready.
