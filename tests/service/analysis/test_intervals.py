@@ -51,5 +51,6 @@ def test_the_m_of_the_standard_k_is_named():
 def test_the_dominant_part_is_the_widest_on_a_log_scale(raw):
     parts = [StoredPart(part=n, low=low, high=low * f) for n, low, f in raw]
     top = dominant_part(parts)
-    assert all(p.high / p.low <= top.high / top.low for p in parts)
+    # Ratios equal but for the last bit (low × f / low) may go either way.
+    assert all(p.high / p.low <= top.high / top.low * (1 + 1e-12) for p in parts)
     assert shown_intervals(None, None, parts).dominant_words.endswith(f"{PART_WORDS[top.part]}.")
