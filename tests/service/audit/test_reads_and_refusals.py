@@ -25,11 +25,12 @@ def rows_since(database_url: str, started: datetime, **where: object) -> list[Au
 
 
 def test_a_request_without_a_session_is_audited_without_its_query(
-    pg_client: TestClient, postgres_url: str
+    make_client, postgres_url: str
 ) -> None:
+    anonymous = make_client(postgres_url)  # no cookie of an earlier log-in
     started = utcnow()
     marker = f"Olga-{uuid.uuid4().hex[:6]}"
-    response = pg_client.get("/api/v1/patients", params={"q": marker})
+    response = anonymous.get("/api/v1/patients", params={"q": marker})
     assert response.status_code == 401
     rows = rows_since(postgres_url, started, action="refused", actor_id=None)
     mine = [row for row in rows if row.detail == "GET /api/v1/patients -> 401"]
@@ -50,10 +51,12 @@ def test_a_forbidden_request_is_audited_with_who_asked(
     ]
 
 
-def test_a_refused_log_in_is_audited_once(pg_client: TestClient, postgres_url: str) -> None:
+def test_a_refused_log_in_is_audited_once(make_client, postgres_url: str) -> None:
     started = utcnow()
     email = f"nobody-{uuid.uuid4().hex[:6]}@clinic.test"
-    response = pg_client.post("/api/v1/auth/login", json={"email": email, "password": "x" * 12})
+    response = make_client(postgres_url).post(
+        "/api/v1/auth/login", json={"email": email, "password": "x" * 12}
+    )
     assert response.status_code == 401
     refused = rows_since(postgres_url, started, action="refused")
     assert not [row for row in refused if "/auth/login" in (row.detail or "")]
