@@ -68,6 +68,27 @@ class Kinematics:
         return np.swapaxes(self.F_inv, 0, 1)
 
 
+# The axisymmetric index pairs (R, Z, Θ) of simulator.spaces.COMPONENTS, as a pair a = (i, J)
+# down the rows and b = (k, L) across the columns of a 5 × 5 block.
+_PAIR_ROWS = np.array([0, 0, 1, 1, 2])
+_PAIR_COLS = np.array([0, 1, 0, 1, 2])
+_I, _J = _PAIR_ROWS[:, None], _PAIR_COLS[:, None]
+_K, _L = _PAIR_ROWS[None, :], _PAIR_COLS[None, :]
+_IKJL5 = ((_I == _K) & (_J == _L)).astype(float)[:, :, None, None]
+_ILJK5 = ((_I == _L) & (_J == _K)).astype(float)[:, :, None, None]
+_IJKL5 = ((_I == _J) & (_K == _L)).astype(float)[:, :, None, None]
+
+
+def _outer5(A: np.ndarray) -> np.ndarray:
+    """A_iJ A_kL on the axisymmetric pairs only: (5, 5, ...)."""
+    return np.asarray(A[_I, _J] * A[_K, _L])
+
+
+def _crossed5(A: np.ndarray) -> np.ndarray:
+    """A_kJ A_iL on the axisymmetric pairs only: (5, 5, ...)."""
+    return np.asarray(A[_K, _J] * A[_I, _L])
+
+
 def _outer(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A_iJ B_kL."""
     return np.asarray(np.einsum("ij...,kl...->ijkl...", A, B))
@@ -94,6 +115,19 @@ class FiniteStrain:
         return Kinematics(H=H, finite=(F, np.asarray(inv(F)), np.asarray(det(F))))
 
     @staticmethod
+    def axisymmetric_kinematics(H: np.ndarray) -> Kinematics:
+        """``kinematics`` of an axisymmetric H (only the R–Z block and H_ΘΘ non-zero): F is
+        block-diagonal, so F⁻¹ and J come from the 2 × 2 block and F_ΘΘ in closed form."""
+        F = H + _identity_like(H)
+        a, b, c, d, f = F[0, 0], F[0, 1], F[1, 0], F[1, 1], F[2, 2]
+        det2 = a * d - b * c
+        F_inv = np.zeros_like(F)
+        F_inv[0, 0], F_inv[0, 1] = d / det2, -b / det2
+        F_inv[1, 0], F_inv[1, 1] = -c / det2, a / det2
+        F_inv[2, 2] = 1.0 / f
+        return Kinematics(H=H, finite=(F, F_inv, det2 * f))
+
+    @staticmethod
     def stress(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """P' = μ (F − F⁻ᵀ) + λ ln J F⁻ᵀ."""
         return np.asarray(mu * (k.F - k.f_it) + lam * np.log(k.J) * k.f_it)
@@ -106,6 +140,21 @@ class FiniteStrain:
         return np.asarray(
             mu * ikjl + lam * _outer(F_it, F_it) + (mu - lam * np.log(k.J)) * _crossed(F_it, F_it)
         )
+
+    @staticmethod
+    def stress_tangent5(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``stress_tangent`` on the axisymmetric pairs only, (5, 5, E, Q): the assembly needs
+        no other component, and 25 of the 81 cost a third of the time."""
+        F_it = k.f_it
+        return np.asarray(
+            mu * _IKJL5 + lam * _outer5(F_it) + (mu - lam * np.log(k.J)) * _crossed5(F_it)
+        )
+
+    @staticmethod
+    def cofactor_tangent5(k: Kinematics) -> np.ndarray:
+        """``cofactor_tangent`` on the axisymmetric pairs only, (5, 5, E, Q)."""
+        F_it = k.f_it
+        return np.asarray(k.J * (_outer5(F_it) - _crossed5(F_it)))
 
     @staticmethod
     def volume(k: Kinematics) -> np.ndarray:
@@ -157,6 +206,8 @@ class SmallStrain:
     def kinematics(H: np.ndarray) -> Kinematics:
         return Kinematics(H=H)
 
+    axisymmetric_kinematics = kinematics
+
     @staticmethod
     def stress(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """σ' = λ tr ε I + 2 μ ε, ε = sym H."""
@@ -169,6 +220,15 @@ class SmallStrain:
         ikjl, iljk = _delta4(k.H)
         ijkl = np.einsum("ij,kl->ijkl", np.eye(3), np.eye(3)).reshape(ikjl.shape)
         return np.asarray(lam * ijkl + mu * (ikjl + iljk))
+
+    @staticmethod
+    def stress_tangent5(k: Kinematics, mu: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``stress_tangent`` on the axisymmetric pairs only, (5, 5, E, 1)."""
+        return np.asarray(lam * _IJKL5 + mu * (_IKJL5 + _ILJK5))
+
+    @staticmethod
+    def cofactor_tangent5(k: Kinematics) -> np.ndarray:
+        return np.zeros((5, 5, *k.H.shape[2:]))
 
     @staticmethod
     def volume(k: Kinematics) -> np.ndarray:

@@ -25,7 +25,7 @@ import scipy.sparse as sp
 from simulator.constitutive import Formulation, Kinematics, SmallStrain
 from simulator.pattern import SparsityPattern
 from simulator.physics import Physics, permeability_factor
-from simulator.spaces import Spaces, pairs, pairs2, pairs_inner
+from simulator.spaces import Spaces, pairs, pairs_inner
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class PoroelasticKernel:
     def dilatation(self, x: np.ndarray) -> np.ndarray:
         """J − 1 (linear: tr ε) at the cell quadrature points."""
         fm = self.formulation
-        return np.asarray(fm.volume(fm.kinematics(self.cell_gradient(x))))
+        return np.asarray(fm.volume(fm.axisymmetric_kinematics(self.cell_gradient(x))))
 
     def volume(self, x: np.ndarray) -> np.ndarray:
         """The fluid content J − 1 + S p (linear: tr ε + S p) at the cell quadrature points."""
@@ -100,8 +100,24 @@ class PoroelasticKernel:
     def _permeability(self, k: Kinematics) -> tuple[np.ndarray, np.ndarray]:
         return permeability_factor(self.physics, 1.0 + self.formulation.volume(k), self.porosity)
 
+    def load_weight(self, pressure_pa: float | np.ndarray) -> np.ndarray:
+        """P R ds at the loaded facets' quadrature points: one pressure on every loaded facet,
+        or one per chamber (an array) on that chamber's band."""
+        fa = self.spaces.facets
+        pressure = np.asarray(pressure_pa, dtype=float)
+        if pressure.ndim == 0:
+            return np.asarray(pressure * fa.weight)
+        if fa.chamber is None or fa.chamber.shape[0] != pressure.size:
+            raise ValueError("one pressure per chamber of the section is needed")
+        return np.asarray(np.tensordot(pressure, fa.chamber, axes=1) * fa.weight)
+
     def evaluate(
-        self, x: np.ndarray, volume_prev: np.ndarray, pressure_pa: float, dt: float, tangent: bool
+        self,
+        x: np.ndarray,
+        volume_prev: np.ndarray,
+        pressure_pa: float | np.ndarray,
+        dt: float,
+        tangent: bool,
     ) -> Evaluation:
         """Residual (and tangent) at full unknowns ``x``; ``volume_prev`` = J_n − 1."""
         fm, c, fa, n_full = (
@@ -110,7 +126,7 @@ class PoroelasticKernel:
             self.spaces.facets,
             self.spaces.n_full,
         )
-        k = fm.kinematics(self.cell_gradient(x))
+        k = fm.axisymmetric_kinematics(self.cell_gradient(x))
         pe = x[c.p_dofs]
         p = np.einsum("aEQ,aE->EQ", c.phi_p, pe) * (c.porous_weight > 0)
         g = np.einsum("aiEQ,aE->iEQ", c.grad_p, pe)
@@ -125,10 +141,9 @@ class PoroelasticKernel:
         r_p = -np.einsum("aEQ,EQ->aE", c.phi_p, (content - volume_prev) * tw) - np.einsum(
             "aiEQ,iEQ->aE", c.grad_p, flux
         )
-        kf = self._load.kinematics(_gradient(fa.grad_u_matrix, x[fa.u_dofs]))
-        load = np.einsum("ijFQ,jFQ->iFQ", self._load.cofactor(kf), fa.normal) * (
-            pressure_pa * fa.weight
-        )
+        kf = self._load.axisymmetric_kinematics(_gradient(fa.grad_u_matrix, x[fa.u_dofs]))
+        load_weight = self.load_weight(pressure_pa)
+        load = np.einsum("ijFQ,jFQ->iFQ", self._load.cofactor(kf), fa.normal) * load_weight
         r_f = np.einsum("aiFQ,iFQ->aF", fa.phi_u, load)
         r_full = (
             np.bincount(c.u_dofs.ravel(), r_u.ravel(), n_full)
@@ -137,7 +152,7 @@ class PoroelasticKernel:
         )
         matrix = None
         if tangent:
-            matrix = self._tangent(k, kf, p, g, G, (factor, d_factor), mobility, pressure_pa, dt)
+            matrix = self._tangent(k, kf, p, g, G, (factor, d_factor), mobility, load_weight, dt)
         return Evaluation(r_full, self.spaces.restrict(r_full), matrix)
 
     def _tangent(
@@ -149,12 +164,12 @@ class PoroelasticKernel:
         G: np.ndarray,
         factors: tuple[np.ndarray, np.ndarray],
         mobility: np.ndarray,
-        pressure_pa: float,
+        load_weight: np.ndarray,
         dt: float,
     ) -> sp.csr_matrix:
         fm, c, fa = self.formulation, self.spaces.cells, self.spaces.facets
         tw, kw = c.porous_weight, c.porous_weight * c.mobility
-        A = pairs2(fm.stress_tangent(k, c.mu, c.lam) - p * fm.cofactor_tangent(k)) * c.weight
+        A = (fm.stress_tangent5(k, c.mu, c.lam) - p * fm.cofactor_tangent5(k)) * c.weight
         G5 = pairs(G)
         factor, d_factor = factors
         # ∂(q · s(J) K g)/∂F = s ∂(q · K g)/∂F + s'(J) (q · K g) ∂J/∂F, with ∂J/∂F = G
@@ -173,7 +188,7 @@ class PoroelasticKernel:
         if self.storage:
             k_pp = k_pp - _contract(c.phi_p[:, None] * (self.storage * tw), c.phi_p[:, None])
         dGN = np.einsum("ijklFQ,jFQ->iklFQ", self._load.cofactor_tangent(kf), fa.normal)
-        k_f = _contract(fa.phi_u, _apply(pairs_inner(dGN) * (pressure_pa * fa.weight), fa.grad_u5))
+        k_f = _contract(fa.phi_u, _apply(pairs_inner(dGN) * load_weight, fa.grad_u5))
         values = np.concatenate([m.ravel() for m in (k_uu, k_up, k_pu, k_pp, k_f)])
         return self.pattern.assemble(values)
 
@@ -185,8 +200,10 @@ def _gradient(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def _apply(A: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """A_ij φ_b,j for every basis function b: (b, i, E, Q)."""
-    return np.asarray(np.einsum("ijEQ,bjEQ->biEQ", A, phi))
+    """A_ij φ_b,j for every basis function b: (b, i, E, Q), as batched matrix products (a
+    fraction of einsum's time on these small blocks)."""
+    product = np.moveaxis(A, (0, 1), (-2, -1)) @ np.moveaxis(phi, (0, 1), (-1, -2))
+    return np.asarray(np.moveaxis(product, (-1, -2), (0, 1)))
 
 
 def _apply_t(phi: np.ndarray, A: np.ndarray) -> np.ndarray:

@@ -111,14 +111,18 @@ class Protocol:
     def duration_s(self) -> float:
         return self.holds()[-1].t_end_s
 
-    def pressure_pa(self, t_s: np.ndarray) -> np.ndarray:
-        """Chamber pressure P(t): piecewise linear through the ramps."""
+    def knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """The times and chamber pressures between which P(t) is linear."""
         knots_t, knots_p = [0.0], [0.0]
         for hold, c in zip(self.holds(), self.cycles, strict=True):
             knots_t += [hold.t_inflate_s, hold.t_plateau_s, hold.t_release_s]
             knots_t += [hold.t_release_s + c.deflation_s, hold.t_end_s]
             knots_p += [0.0, c.pressure_pa, c.pressure_pa, 0.0, 0.0]
-        return np.asarray(np.interp(t_s, knots_t, knots_p))
+        return np.array(knots_t), np.array(knots_p)
+
+    def pressure_pa(self, t_s: np.ndarray) -> np.ndarray:
+        """Chamber pressure P(t): piecewise linear through the ramps."""
+        return np.asarray(np.interp(t_s, *self.knots()))
 
     def step_times(self, steps: TimeSteps = TimeSteps()) -> np.ndarray:
         """The time grid, including every segment boundary."""

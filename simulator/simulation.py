@@ -18,15 +18,17 @@ from estimator.units import M_PER_MM, PA_PER_MMHG
 from simulator.constitutive import FORMULATIONS
 from simulator.curve import circumference_m, resample, simulated_recording, split_holds
 from simulator.errors import SimulatorError
+from simulator.loading import Loading, chamber_test_loading
 from simulator.materials import Skin, Tissue
 from simulator.newton import SolverStats
 from simulator.physics import Physics
 from simulator.protocol import Protocol, TimeSteps
 from simulator.readout import READOUT_LABELS, Readout, ReadoutName, read_holds
-from simulator.section import chamber_section
+from simulator.regimen import Regimen
+from simulator.section import limb_section
 from simulator.spaces import Spaces, build_spaces
-from simulator.stepping import SolverLimits, TimeStepper
-from simulator.validity import check_scenario, compaction_warnings
+from simulator.stepping import History, SolverLimits, TimeStepper
+from simulator.validity import check_crush, check_scenario, compaction_warnings
 from simulator.version import __version__
 
 
@@ -43,11 +45,25 @@ class Scenario:
     time_steps: TimeSteps = field(default_factory=TimeSteps)
     field_times_s: tuple[float, ...] = ()
     physics: Physics = field(default_factory=Physics)
+    # A compression regimen in place of the chamber test's protocol: its chambers from Z = 0
+    # and the geometry's drainage length b beyond the last.
+    regimen: Regimen | None = None
 
     def __post_init__(self) -> None:
         if self.model not in FORMULATIONS:
             raise SimulatorError(f"model must be one of {sorted(FORMULATIONS)}, got {self.model!r}")
-        check_scenario(self.geometry, self.tissue, self.skin, self.protocol)
+        check_scenario(
+            self.geometry, self.tissue, self.skin, None if self.regimen else self.protocol
+        )
+        if self.regimen is not None:
+            check_crush(self.geometry, self.tissue, float(self.loading.peak_pressures_pa.max()))
+
+    @property
+    def loading(self) -> Loading:
+        """What loads the section: the regimen's chambers, or the chamber test's one."""
+        if self.regimen is not None:
+            return self.regimen.loading()
+        return chamber_test_loading(self.protocol, self.geometry.loaded_half_length_m)
 
 
 @dataclass(frozen=True)
@@ -122,6 +138,8 @@ class SimulationResult:
     fields: list[FieldSnapshot]
     min_tissue_j: float
     warnings: tuple[str, ...]
+    chamber_u_r_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))  # (steps, chambers)
+    max_pore_pressure_pa: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def to_json(self) -> dict[str, Any]:
         """The public JSON contract of ``chamberlab simulate --json``."""
@@ -182,18 +200,22 @@ def simulate(
     *,
     progress: Callable[[float], None] | None = None,
     limits: SolverLimits | None = None,
+    stop: Callable[[History], bool] | None = None,
 ) -> SimulationResult:
-    """Simulate the chamber test of ``scenario`` and split each hold of the control-point curve
-    as the estimator would. ``progress`` receives the fraction of simulated time done, ending
-    at 1. SimulationFailedError (a SimulatorError) when a step does not converge within
+    """Simulate the chamber test of ``scenario`` (or its regimen) and split each hold of the
+    control-point curve as the estimator would. ``progress`` receives the fraction of
+    simulated time done, ending at 1; ``stop``, asked after every step, ends the run early.
+    SimulationFailedError (a SimulatorError) when a step does not converge within
     ``limits`` or the wall-time limit is reached, SimulatorError for unusable input. A hold
-    too short to split is left out of ``cycles``, with a warning that says why."""
+    too short to split is left out of ``cycles``, with a warning that says why; a regimen
+    has no holds to split."""
     start = time.perf_counter()
     g = scenario.geometry
-    section = chamber_section(
+    loading = scenario.loading
+    section = limb_section(
         outer_radius_m=g.outer_radius_m,
         core_radius_m=g.core_radius_m,
-        loaded_half_length_m=g.loaded_half_length_m,
+        chambers_m=loading.chambers_m,
         drainage_length_m=g.drainage_length_m,
         tissue=scenario.tissue,
         skin=scenario.skin,
@@ -202,7 +224,7 @@ def simulate(
     )
     spaces = build_spaces(section)
     protocol = scenario.protocol
-    times = np.union1d(protocol.step_times(scenario.time_steps), scenario.field_times_s)
+    times = np.union1d(loading.step_times(scenario.time_steps), scenario.field_times_s)
     spent = time.perf_counter() - start  # the wall-time limit covers the set-up too
     limits = (limits or SolverLimits()).after(spent)
     stepper = TimeStepper(
@@ -214,19 +236,20 @@ def simulate(
     )
     history = stepper.run(
         times,
-        lambda t: float(protocol.pressure_pa(np.asarray(t))),
+        loading.pressure_pa,
         field_times_s=scenario.field_times_s,
         progress=progress,
+        stop=stop,
     )
     t_s, u_r = np.array(history.t_s), np.array(history.control_u_r_m)
     t_rec, u_rec = resample(t_s, u_r)
     recording = simulated_recording(
         t_rec,
         circumference_m(g.outer_radius_m, u_rec),
-        protocol.pressure_pa(t_rec),
+        loading.pressure_pa(t_rec)[0],
         source=f"chamberlab simulator {__version__} ({scenario.model} model)",
     )
-    holds = protocol.holds()
+    holds = protocol.holds() if scenario.regimen is None else []
     splits = split_holds(recording, holds)
     start_c = 2.0 * math.pi * g.outer_radius_m
     cycles = [
@@ -253,4 +276,6 @@ def simulate(
         fields=[_snapshot(spaces, t, x) for t, x in sorted(history.fields.items())],
         min_tissue_j=history.min_tissue_j,
         warnings=compaction_warnings(history, scenario) + _rising(cycles) + unsplit,
+        chamber_u_r_m=np.array(history.chamber_u_r_m),
+        max_pore_pressure_pa=np.array(history.max_pore_pressure_pa),
     )

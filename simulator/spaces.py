@@ -90,6 +90,7 @@ class FacetData:
     normal: np.ndarray  # (3, F, Q)
     weight: np.ndarray  # (F, Q): R ds, times the share of the pressure the point carries
     u_dofs: np.ndarray  # (12, F)
+    chamber: np.ndarray | None = None  # (chambers, F, Q): 1 where that chamber loads the point
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,7 @@ class Spaces:
     n_free: int
     drained_p: np.ndarray  # full indices of the drained pressure unknowns
     control_dof: int  # full index of u_R at the control point
+    chamber_dofs: np.ndarray  # full index of u_R on the outer surface at each chamber's middle
 
     @property
     def n_full(self) -> int:
@@ -128,9 +130,20 @@ def _facet_data(section: Section) -> FacetData:
     grad_u = axisymmetric_gradients(fb)
     phi = np.array([np.asarray(b[0]) for b in fb.basis])
     share = np.ones_like(fb.dx)
+    z = fb.global_coordinates()[1]
     if section.load_taper_m is not None:
         start, end = section.load_taper_m
-        share = np.clip((end - fb.global_coordinates()[1]) / (end - start), 0.0, 1.0)
+        share = np.clip((end - z) / (end - start), 0.0, 1.0)
+    chamber = None
+    if section.chambers_m is not None:
+        # the tapered edge lies beyond the (last) chamber's band: that chamber's load too
+        ends = [b for _, b in section.chambers_m]
+        if section.load_taper_m is not None:
+            ends[-1] = max(ends[-1], section.load_taper_m[1])
+        chamber = np.array(
+            [(z >= a) & (z <= b) for (a, _), b in zip(section.chambers_m, ends, strict=True)],
+            dtype=float,
+        )
     return FacetData(
         grad_u5=pairs_inner(grad_u),
         grad_u_matrix=gradient_matrix(grad_u),
@@ -138,6 +151,7 @@ def _facet_data(section: Section) -> FacetData:
         normal=np.concatenate([fb.normals, np.zeros_like(fb.normals[:1])], axis=0),
         weight=fb.dx * fb.global_coordinates()[0] * share,
         u_dofs=fb.element_dofs,
+        chamber=chamber,
     )
 
 
@@ -182,9 +196,18 @@ def _reduced_map(section: Section, u_basis: Basis, p_basis: Basis) -> tuple[np.n
     return reduced, int(free_owners.size)
 
 
-def _control_dof(section: Section, u_basis: Basis) -> int:
-    distance = np.linalg.norm(section.mesh.p - np.array(section.control_point_m)[:, None], axis=0)
+def _control_dof(section: Section, u_basis: Basis, point_m: tuple[float, float]) -> int:
+    distance = np.linalg.norm(section.mesh.p - np.array(point_m)[:, None], axis=0)
     return int(u_basis.nodal_dofs[0, np.argmin(distance)])
+
+
+def _chamber_dofs(section: Section, u_basis: Basis) -> np.ndarray:
+    if section.chambers_m is None:
+        return np.array([_control_dof(section, u_basis, section.control_point_m)])
+    r = section.control_point_m[0]
+    return np.array(
+        [_control_dof(section, u_basis, (r, 0.5 * (a + b))) for a, b in section.chambers_m]
+    )
 
 
 def build_spaces(section: Section) -> Spaces:
@@ -201,5 +224,6 @@ def build_spaces(section: Section) -> Spaces:
         reduced=reduced,
         n_free=n_free,
         drained_p=u_basis.N + p_basis.get_dofs(section.drained_facets).all(),
-        control_dof=_control_dof(section, u_basis),
+        control_dof=_control_dof(section, u_basis, section.control_point_m),
+        chamber_dofs=_chamber_dofs(section, u_basis),
     )

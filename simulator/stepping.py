@@ -33,6 +33,12 @@ from simulator.physics import Physics
 from simulator.spaces import Spaces
 
 MAX_STEP_CUTS = 4
+# The chamber pressure at a time: one for every loaded facet, or one per chamber.
+Pressure = Callable[[float], float | np.ndarray]
+
+
+def _highest_mmhg(pressure: Pressure, t_s: float) -> float:
+    return float(np.max(pressure(t_s))) / PA_PER_MMHG
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,8 @@ class History:
     tissue_volume_change_m3: list[float] = field(default_factory=list)
     outflow_m3: list[float] = field(default_factory=list)
     fields: dict[float, np.ndarray] = field(default_factory=dict)
+    chamber_u_r_m: list[np.ndarray] = field(default_factory=list)  # at each chamber's middle
+    max_pore_pressure_pa: list[float] = field(default_factory=list)
     steps: int = 0
     min_tissue_j: float = 1.0
     max_closed_share: float = 0.0  # largest share of the tissue volume with J < 1 − φ
@@ -115,7 +123,7 @@ class TimeStepper:
         self,
         x_guess: np.ndarray,
         volume_prev: np.ndarray,
-        pressure_pa: float,
+        pressure_pa: float | np.ndarray,
         t1: float,
         dt: float,
     ) -> tuple[np.ndarray, Evaluation]:
@@ -137,17 +145,17 @@ class TimeStepper:
         volume_prev: np.ndarray,
         t0: float,
         t1: float,
-        pressure: Callable[[float], float],
+        pressure: Pressure,
         guess: np.ndarray,
         cuts: int = 0,
     ) -> tuple[np.ndarray, float]:
         """Solution at t1 from t0, cutting the step on failure; returns (x, outflow)."""
         try:
-            x_new, evaluation = self._step(guess, volume_prev, float(pressure(t1)), t1, t1 - t0)
+            x_new, evaluation = self._step(guess, volume_prev, pressure(t1), t1, t1 - t0)
             return x_new, float(evaluation.residual_full[self.spaces.drained_p].sum())
         except SingularSystemError as error:
             raise SimulationFailedError(
-                f"{error}, at a chamber pressure of {pressure(t1) / PA_PER_MMHG:.1f} mmHg",
+                f"{error}, at a chamber pressure of {_highest_mmhg(pressure, t1):.1f} mmHg",
                 t_s=t1,
                 step_cuts=cuts,
             ) from None
@@ -158,7 +166,7 @@ class TimeStepper:
                 raise SimulationFailedError(
                     f"Newton did not converge even with the step cut {cuts} times, to "
                     f"{t1 - t0:.3g} s, at a chamber pressure of "
-                    f"{pressure(t1) / PA_PER_MMHG:.1f} mmHg ({error}{inverted}; residuals "
+                    f"{_highest_mmhg(pressure, t1):.1f} mmHg ({error}{inverted}; residuals "
                     f"{force:.3g} N and {volume:.3g} m³ per radian, tolerances "
                     f"{self.newton.tol.force:.3g} and {self.newton.tol.volume:.3g})",
                     t_s=t1,
@@ -182,31 +190,38 @@ class TimeStepper:
             float(np.sum(dilatation * self.spaces.cells.porous_weight))
         )
         history.outflow_m3.append(outflow)
+        history.chamber_u_r_m.append(x[self.spaces.chamber_dofs])
+        n_u = self.spaces.u_basis.N
+        history.max_pore_pressure_pa.append(float(np.max(x[n_u:])))
 
     def run(
         self,
         times_s: np.ndarray,
-        pressure: Callable[[float], float],
+        pressure: Pressure,
         *,
         field_times_s: tuple[float, ...] = (),
         progress: Callable[[float], None] | None = None,
+        stop: Callable[[History], bool] | None = None,
     ) -> History:
         """Integrate from rest at ``times_s[0]``; fields are kept at the listed times.
+        ``pressure(t)`` is one pressure on every loaded facet or one per chamber; ``stop``,
+        asked after every step, ends the run early when it says so.
         SimulationFailedError when a step cannot be solved within the limits."""
         if self.limits.wall_time_s is not None:
             left = self.limits.wall_time_s - self.limits.spent_s
             self._deadline = time.perf_counter() + left
         try:
-            return self._run(times_s, pressure, field_times_s, progress)
+            return self._run(times_s, pressure, field_times_s, progress, stop)
         finally:
             self.newton.release()
 
     def _run(
         self,
         times_s: np.ndarray,
-        pressure: Callable[[float], float],
+        pressure: Pressure,
         field_times_s: tuple[float, ...],
         progress: Callable[[float], None] | None,
+        stop: Callable[[History], bool] | None,
     ) -> History:
         history = History()
         x = np.zeros(self.spaces.n_full)
@@ -217,7 +232,7 @@ class TimeStepper:
         for t0, t1, t_before in zip(times_s[:-1], times_s[1:], before, strict=True):
             rate = (pressure(t1) - pressure(t0)) / (t1 - t0)
             guess = x
-            if rate_prev is not None and np.isclose(rate, rate_prev, rtol=1e-9, atol=1e-9):
+            if rate_prev is not None and np.allclose(rate, rate_prev, rtol=1e-9, atol=1e-9):
                 guess = x + (t1 - t0) / (t0 - t_before) * (x - x_prev)
             x_new, outflow = self._advance(x, volume, t0, t1, pressure, guess)
             x_prev, x, rate_prev = x, x_new, rate
@@ -231,6 +246,8 @@ class TimeStepper:
                 history.fields[float(t1)] = x.copy()
             if progress is not None:
                 progress((t1 - times_s[0]) / (times_s[-1] - times_s[0]))
+            if stop is not None and stop(history):
+                break
         return history
 
     def _min_tissue_j(self, volume: np.ndarray) -> float:

@@ -75,16 +75,23 @@ def check_pressures(pressures_pa: Sequence[float]) -> None:
 
 
 def check_scenario(
-    geometry: Geometry, tissue: Tissue, skin: Skin | None, protocol: Protocol
+    geometry: Geometry, tissue: Tissue, skin: Skin | None, protocol: Protocol | None
 ) -> None:
-    """SimulatorError, with the valid range, for parameters outside the model's range."""
+    """SimulatorError, with the valid range, for parameters outside the model's range.
+    ``protocol`` None: a regimen's loading, whose pressures its chambers check."""
     _within(tissue, TISSUE_RANGES)
     if skin is not None:
         _within(skin, SKIN_RANGES)
-    pressures = [c.pressure_pa for c in protocol.cycles]
-    check_pressures(pressures)
+    if protocol is not None:
+        pressures = [c.pressure_pa for c in protocol.cycles]
+        check_pressures(pressures)
+        check_crush(geometry, tissue, max(pressures))
+
+
+def check_crush(geometry: Geometry, tissue: Tissue, highest: float) -> None:
+    """SimulatorError when the tube model crushes more than MAX_CRUSHED_SHARE of the layer
+    under the pressure ``highest``."""
     layer = geometry.layer_thickness_m
-    highest = max(pressures)
     r_e = loaded_radius_eq21(
         highest, tissue.shear_modulus_pa, geometry.outer_radius_m, geometry.core_radius_m
     )
