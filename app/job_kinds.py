@@ -8,10 +8,12 @@ from ``JOB_KINDS``. A new kind of job is a module in its domain declaring its
 from __future__ import annotations
 
 from app.analysis.job import ANALYSIS_JOB
+from app.planning.job import PLAN_JOB
 from app.simulations.automatic import automatic_simulation
 from app.simulations.job import SIMULATION_JOB
 
 JOB_KINDS = (
     ANALYSIS_JOB.then(automatic_simulation),  # the simulation the site asks for, if any
     SIMULATION_JOB,
+    PLAN_JOB,
 )

@@ -24,6 +24,7 @@ from app.exports.api import router as exports_router
 from app.identity.api import auth_router, users_router
 from app.job_kinds import JOB_KINDS
 from app.patients.api import router as patients_router
+from app.planning.api import router as planning_router
 from app.recordings.api import router as recordings_router
 from app.recordings.file_check import FILE_CHECKER
 from app.recordings.service import DuplicateRecordingError
@@ -54,6 +55,7 @@ ROUTERS = (
     simulations_router,
     trends_router,
     exports_router,
+    planning_router,
 )
 
 # Documented on every operation; each route's own answers come on top.

@@ -14,6 +14,7 @@ from app.audit.models import AuditEvent
 from app.core.db import Base
 from app.identity.models import User, UserRole, UserSession
 from app.patients.models import Patient
+from app.planning.models import TreatmentPlan
 from app.recordings.models import Recording
 from app.simulations.models import SimulationRun
 from app.visits.models import Visit
@@ -28,6 +29,7 @@ MODELS = (
     Recording,
     AnalysisRun,
     SimulationRun,
+    TreatmentPlan,
 )
 
 
