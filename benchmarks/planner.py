@@ -8,7 +8,10 @@ inflated over 5 s and held 30 s, all deflated over 5 s, then a 30-s pause; the p
 tissue and limb (METHOD.md section 6). The prediction stops at a periodic steady state
 when the cycles reach one and simulates the whole session otherwise.
 
-Each model runs in a fresh process. Printed per model: wall time against the target, the
+Each model runs in a fresh process, and beside it the chamber test of benchmarks/simulator.py
+(the paper's 3-cycle protocol) in another: their ratio carries the planner's time over to
+a machine where the chamber test's time is known. Printed per model: wall time against
+the target, the
 cycles simulated of the session's, steps and Newton iterations, the shares of the wall time
 spent assembling and in linear algebra, and the ratio of the wall time to the
 linear-algebra floor (one factorisation plus one solve per solve performed, as
@@ -72,6 +75,14 @@ def run(model: str, session_min: float) -> dict:
     }
 
 
+def chamber_test(model: str) -> float:
+    """Wall time of the paper's chamber test (benchmarks/simulator.py's run)."""
+    from simulator.simulation import simulate
+
+    geometry = Geometry.from_inputs(re_mm=90.0, r0_mm=60.0, b_mm=30.0, chamber_width_mm=90.0)
+    return simulate(Scenario(geometry, model=model)).wall_s
+
+
 def report(r: dict) -> str:
     steady = "periodic steady state" if r["steady"] else "no periodic steady state"
     return (
@@ -82,7 +93,9 @@ def report(r: dict) -> str:
         f"        assembly {100 * r['assembly']:.0f} %, linear algebra "
         f"{100 * r['linear_algebra']:.0f} %, wall time / linear-algebra floor "
         f"{r['floor_ratio']:.2f}, {r['volume_ml']:.1f} mL per session, mass balance "
-        f"{r['balance']:.1e}, load average {r['load'][0]:.1f} → {r['load'][1]:.1f}"
+        f"{r['balance']:.1e}, load average {r['load'][0]:.1f} → {r['load'][1]:.1f}\n"
+        f"        the chamber test beside it: {r['chamber_test_s']:.2f} s, ratio "
+        f"{r['wall_s'] / r['chamber_test_s']:.1f}"
     )
 
 
@@ -96,7 +109,10 @@ def main() -> None:
     for _ in range(args.repeat):
         for model in ("linear", "finite"):
             with context.Pool(1) as pool:
-                print(report(pool.apply(run, (model, args.session_min))), flush=True)
+                r = pool.apply(run, (model, args.session_min))
+            with context.Pool(1) as pool:
+                r["chamber_test_s"] = pool.apply(chamber_test, (model,))
+            print(report(r), flush=True)
 
 
 if __name__ == "__main__":

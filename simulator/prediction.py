@@ -56,6 +56,16 @@ class DrainageTime:
     hold_s: float
     hold_share: float  # U(hold): the share of the steady hold's outflow a hold lets out
 
+    def sentence(self) -> str:
+        """E.g. "a 30 s hold lets out 3.7 % of what a steady hold would (drainage time
+        constant 7.6 h)"."""
+        tau = self.time_constant_s
+        shown = f"{tau / 3600:.1f} h" if tau >= 3600 else f"{tau / 60:.1f} min"
+        return (
+            f"a {self.hold_s:g} s hold lets out {100 * self.hold_share:.1f} % of what a "
+            f"steady hold would (drainage time constant {shown})"
+        )
+
 
 @dataclass(frozen=True)
 class Prediction:
@@ -121,6 +131,7 @@ class Prediction:
             "drainage_time_constant_s": self.drainage.time_constant_s,
             "hold_s": self.drainage.hold_s,
             "hold_share_of_steady": self.drainage.hold_share,
+            "drainage_note": self.drainage.sentence(),
             "mass_balance_error": self.mass_balance_error,
             "wall_s": self.result.wall_s,
         }

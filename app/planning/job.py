@@ -81,6 +81,7 @@ def regimen_result(name: str, regimen: Regimen, predictions: list[Prediction]) -
         "wall_s": sum(p.result.wall_s for p in predictions),
         "volume_ml_per_mmhg_s": nominal.expressed_per_session_m3 / M3_PER_ML / pressure_time,
         "hold_share_of_steady": details["hold_share_of_steady"],
+        "drainage_note": details["drainage_note"],
         "steady": nominal.steady,
         "cumulative": _curve(nominal),
         "details": details,

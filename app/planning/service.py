@@ -184,3 +184,14 @@ def plans_of_patient(*, session: Session, patient_id: int, user: User) -> list[T
 def record_success(session: Session, plan_id: int, attempt: int, result: dict[str, Any]) -> bool:
     """Store the predictions (only as the claimed attempt)."""
     return LIFECYCLE.succeed(session, plan_id, attempt, result=result)
+
+
+def latest_visit(*, session: Session, patient_id: int, user: User) -> Visit | None:
+    """The patient's latest visit (its recorded regimen starts a new plan), or None."""
+    patient = get_patient(session=session, patient_id=patient_id, user=user)
+    return session.scalars(
+        select(Visit)
+        .where(Visit.patient_id == patient.id)
+        .order_by(Visit.visit_at.desc(), Visit.id.desc())
+        .limit(1)
+    ).first()

@@ -17,6 +17,7 @@ from app.pages.analysis import router as analysis_page
 from app.pages.patient import router as patient_page
 from app.pages.visit import router as visit_page
 from app.patients.views import router as patient_forms
+from app.planning.views import router as planning_pages
 from app.simulations.views import router as simulation_pages
 from app.uploads.views import router as upload_pages
 from app.visits.views import router as visit_forms
@@ -33,6 +34,7 @@ PAGE_ROUTERS = (
     analysis_pages,
     analysis_page,
     simulation_pages,
+    planning_pages,
     export_pages,
     audit_pages,
 )

@@ -76,6 +76,7 @@ def test_a_slowly_draining_tissue_is_simulated_to_the_session_end():
     expressed volume changes at its turning point."""
     prediction = predict(scenario(session_s=8 * regimen().cycle_s))
     assert prediction.drainage.time_constant_s > 3600
+    assert prediction.drainage.sentence().startswith("a 10 s hold lets out ")
     assert not prediction.steady
     assert prediction.cycles_simulated == prediction.cycles_in_session == 8
     assert all(c.net_m3 > 0.1 * c.expressed_m3 for c in prediction.cycles)
