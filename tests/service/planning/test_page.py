@@ -79,6 +79,8 @@ def test_two_regimens_planned_on_the_page_show_the_apis_numbers(analysed):
             result["volume_ml_per_cycle"][-1]
         )
     assert 'id="fig-plan"' in page.text
+    patient_page = clinic.client.get(f"/patients/{clinic.patient.id}", headers=clinic.headers())
+    assert f'href="/patients/{clinic.patient.id}/plan"' in patient_page.text
 
 
 def test_the_page_names_the_bad_field_and_stores_nothing(analysed):
