@@ -26,4 +26,7 @@ def cumulative_figure(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
         x_title="Time (min)",
         y_title="Cumulative expressed volume (mL)",
     )
+    # the legend below the plot inside the figure's height, as the other charts keep it
+    layout["legend"] = {"orientation": "h", "x": 0, "y": -0.25, "yanchor": "top"}
+    layout["margin"] = {**layout["margin"], "b": 90}
     return {"data": data, "layout": layout}
