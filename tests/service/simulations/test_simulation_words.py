@@ -147,6 +147,9 @@ def test_a_running_calibration_reports_its_steps_in_order(analysed):
         row = simulations.create_simulation(
             session=session, analysis_run_id=run["id"], parameters=CHEAP_CALIBRATION, user=None
         )
+        # claimed at once, as its job would, so that no sweep sends it to a worker meanwhile
+        attempt = simulations.LIFECYCLE.claim(session, row.id)
+    assert attempt == 1
     fractions: list[float] = []
     compute(row.id, app_dispatcher(clinic.client().app).context, fractions.append)
     steps = [calibration_step(f) for f in fractions]
@@ -157,8 +160,9 @@ def test_a_running_calibration_reports_its_steps_in_order(analysed):
     assert steps[-1].startswith("last simulation")
     # and the poll answers the step of the stored progress while it runs
     with session_factory(clinic.database_url)() as session:
-        attempt = simulations.LIFECYCLE.claim(session, row.id)
-        simulations.LIFECYCLE.progress(session, row.id, attempt, CALIBRATION_SHARE * 2.5 / SLOTS)
+        assert simulations.LIFECYCLE.progress(
+            session, row.id, attempt, CALIBRATION_SHARE * 2.5 / SLOTS
+        )
     status = clinic.client("therapist").get(f"/simulations/{row.id}/status").json()
     assert status["step"] == calibration_step(CALIBRATION_SHARE * 2.5 / SLOTS)
     assert status["step"].startswith("simulation 3 of 6")
