@@ -67,7 +67,7 @@ class ReportPage(FPDF):
 
     def line_of(self, text: str, *, size: float = 10, bold: bool = False, h: float = LINE_MM):
         self.style(size, bold)
-        self.multi_cell(0, h, self.shown(text), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.multi_cell(0, h, self.shown(text), align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
 
     def heading(self, text: str) -> None:
         self.ln(2)
@@ -77,7 +77,9 @@ class ReportPage(FPDF):
         self.style(10, bold=True)
         self.cell(label_mm, LINE_MM, self.shown(label))
         self.style(10)
-        self.multi_cell(0, LINE_MM, self.shown(value), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.multi_cell(
+            0, LINE_MM, self.shown(value), align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT
+        )
 
     def rule(self) -> None:
         self.ln(1)
@@ -201,7 +203,7 @@ def render_report(report: RecordingReport) -> bytes:
 
     if report.course:
         page.heading(f"Course of the {recording.limb} leg")
-        widths = (40.0, 70.0, 70.0)
+        widths = (52.0, 64.0, 64.0)
         page.style(9, bold=True)
         for width, title in zip(
             widths, ("Visit", "Tissue stiffness μ", "Fluid mobility k"), strict=True

@@ -9,6 +9,7 @@ from sqlalchemy import select
 
 from app.audit.models import AuditEvent
 from app.core.db import session_factory
+from app.exports import report_pdf
 from app.main import API_PREFIX
 from tests.service.exports.conftest import MeasuredCourse
 
@@ -86,3 +87,15 @@ def test_an_admins_report_is_pseudonymous(measured_course: MeasuredCourse) -> No
     for identifying in (course.patient.name, course.patient.hospital_number, "1961-05-17"):
         assert identifying not in text
     assert "this visit is the leg's baseline" in text
+
+
+def test_without_dejavu_the_report_spells_out_what_helvetica_lacks(
+    measured_course: MeasuredCourse, monkeypatch, tmp_path
+) -> None:
+    # A machine without Debian's fonts-dejavu-core: the PDF's built-in Helvetica (Latin-1).
+    monkeypatch.setattr(report_pdf, "FONT_FILES", {"": tmp_path / "absent.ttf"})
+    reader, text = report(measured_course, measured_course.recordings[(1, "left")], "clinician")
+    assert len(reader.pages) == 1
+    assert "Tissue stiffness (shear modulus µ)" in text  # the micro sign, Latin-1's μ
+    assert "10^-1" in text  # k's exponent spelt out
+    assert "Zoë ?ukasiewicz" in text  # ë is Latin-1; Ł is not
