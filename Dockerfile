@@ -11,6 +11,10 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     CHAMBERLAB_DATA_DIR=/data \
     CHAMBERLAB_DATABASE_URL=sqlite:////data/chamberlab.db
 
+# DejaVu Sans: the PDF reports print every name, μ and exponents as they are.
+RUN apt-get update && apt-get install -y --no-install-recommends fonts-dejavu-core \
+    && rm -rf /var/lib/apt/lists/*
+
 WORKDIR /srv/chamberlab
 COPY . .
 # Editable, so that the migrations are found beside the code they migrate.
