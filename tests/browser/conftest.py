@@ -20,6 +20,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from app.demo.seed import DEMO_SEEDED_MARKER
 from tests.support.services import require
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -40,7 +41,7 @@ DEMO_PASSWORDS = {
     "therapist": ("therapist@demo.chamberlab", "demo-therapist-1"),
     "admin": ("admin@demo.chamberlab", "demo-admin-123"),
 }
-STARTUP_TIMEOUT_S = 60
+STARTUP_TIMEOUT_S = 180  # with the demo clinic seeded, on a busy machine
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -80,10 +81,12 @@ def _wait_until_up(server: LiveServer) -> None:
         if server.process.poll() is not None:
             pytest.fail(f"chamberlab serve exited at start:\n{server.log()}", pytrace=False)
         try:
-            if httpx.get(f"{server.base_url}/login", timeout=2).status_code == 200:
-                return
+            answers = httpx.get(f"{server.base_url}/login", timeout=2).status_code == 200
         except httpx.HTTPError:
-            pass
+            answers = False
+        # The demo clinic's patients are seeded in the background once the port answers.
+        if answers and (server.data_dir / DEMO_SEEDED_MARKER).exists():
+            return
         time.sleep(0.2)
     pytest.fail(f"chamberlab serve did not answer in {STARTUP_TIMEOUT_S} s", pytrace=False)
 
