@@ -10,6 +10,7 @@ from app.analysis.models import AnalysisRun
 from app.audit.models import AuditEvent
 from app.jobs.dispatcher import app_dispatcher
 from app.main import API_PREFIX
+from app.simulations.models import SimulationRun
 from tests.service.simulations.conftest import SimulationClinic
 
 ABSENT_ID = 2_147_483_000
@@ -89,3 +90,29 @@ def test_bad_requests_are_refused_clearly(analysed):
     assert post(analysed, CHECK | {"kind": "guess"}).status_code == 422
     assert post(analysed, CHECK, run_id=ABSENT_ID).status_code == 404
     assert get(analysed, f"/simulation-runs/{ABSENT_ID}").status_code == 404
+
+
+def test_a_user_gets_429_beyond_their_quota_of_unfinished_simulations(
+    analysed: SimulationClinic,
+):
+    quota = analysed.clinic.settings.simulations_per_user
+    accepted = [post(analysed, CHECK) for _ in range(quota)]
+    assert [answer.status_code for answer in accepted] == [202] * quota, accepted[0].text
+    ids = [answer.json()["id"] for answer in accepted]
+    with analysed.context.sessions() as session:  # as if none had finished yet
+        session.execute(
+            update(SimulationRun).where(SimulationRun.id.in_(ids)).values(status="queued")
+        )
+        session.commit()
+
+    refused = post(analysed, CHECK)
+    assert refused.status_code == 429, refused.text
+    assert f"at most {quota} at a time" in refused.json()["detail"]
+    assert post(analysed, CHECK, role="admin").status_code != 429  # another user's quota
+
+    with analysed.context.sessions() as session:
+        session.execute(
+            update(SimulationRun).where(SimulationRun.id == ids[0]).values(status="failed")
+        )
+        session.commit()
+    assert post(analysed, CHECK).status_code == 202  # one finished: room for one more
