@@ -22,6 +22,7 @@ from app.core.errors import AuthenticationError, DomainError
 from app.core.schemas import ErrorBody
 from app.exports.api import router as exports_router
 from app.identity.api import auth_router, users_router
+from app.identity.cookies import SESSION_COOKIE
 from app.job_kinds import JOB_KINDS
 from app.patients.api import router as patients_router
 from app.recordings.api import router as recordings_router
@@ -35,6 +36,7 @@ from app.trends.api import router as trends_router
 from app.uploads.api import router as uploads_router
 from app.uploads.slots import UploadSlots
 from app.visits.api import router as visits_router
+from app.web.body_limits import BodyLimits
 from app.web.headers import SecurityHeaders
 from estimator import __version__
 
@@ -81,7 +83,12 @@ async def domain_error(request: Request, error: Exception) -> Response:
 
 
 # Codes for the answers the framework itself gives (unknown path, upload too large, ...).
-HTTP_CODES = {404: "not_found", 405: "method_not_allowed", 413: "payload_too_large"}
+HTTP_CODES = {
+    404: "not_found",
+    405: "method_not_allowed",
+    408: "request_timeout",
+    413: "payload_too_large",
+}
 PAGE_MESSAGES = {
     404: "There is no such page, or the record it showed no longer exists.",
     405: "This address cannot be used that way.",
@@ -193,6 +200,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     mount_pages(app)
     app.add_middleware(SecurityHeaders)
+    app.add_middleware(
+        BodyLimits,
+        credential_cookie=SESSION_COOKIE,
+        anonymous_paths=("/login", f"{API_PREFIX}/auth/login"),
+    )
     app.add_exception_handler(DomainError, domain_error)
     app.add_exception_handler(HTTPException, http_error)
     app.add_exception_handler(RequestValidationError, invalid_request)

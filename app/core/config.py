@@ -33,6 +33,9 @@ class Settings(BaseSettings):
     login_max_failures: int = 5
     login_lockout_minutes: int = 5
     upload_max_bytes: int = 50 * 1024 * 1024
+    # Every other request body (JSON, forms), and how long any body may take to arrive.
+    json_max_bytes: int = Field(default=1024 * 1024, ge=1024)
+    body_read_timeout_s: float = Field(default=60.0, gt=0)
     # Uploads one server process reads at once; more wait their turn (see app/uploads/slots.py).
     upload_concurrency: int = Field(default=2, ge=1)
     # Helper processes that read uploaded files, and how long one file may take to read.

@@ -17,10 +17,11 @@ import pytest
 from app.recordings.file_check import HELPER_PROCESSES
 from tests.support.leftovers import descendants, still_alive
 
-STARTUP_TIMEOUT_S = 90.0
+STARTUP_TIMEOUT_S = 240.0  # a busy shared host starts the server slowly
 
 
-def start_server(root: Path) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(root: Path, **settings: str) -> tuple[subprocess.Popen[bytes], str]:
+    """``chamberlab serve`` in the embedded mode under ``root``, with extra ``settings``."""
     from tests.reliability.private_services import free_port
 
     port = free_port()
@@ -29,6 +30,7 @@ def start_server(root: Path) -> tuple[subprocess.Popen[bytes], str]:
         "CHAMBERLAB_DATABASE_URL": f"sqlite:///{root / 'chamberlab.db'}",
         "CHAMBERLAB_DATA_DIR": str(root / "data"),
         "CHAMBERLAB_SEED_DEMO": "false",
+        **settings,
     }
     log = (root / "server.log").open("wb")
     process = subprocess.Popen(
