@@ -36,6 +36,9 @@ class Settings(BaseSettings):
     login_max_failures: int = 5
     login_lockout_minutes: int = 5
     upload_max_bytes: int = 50 * 1024 * 1024
+    # Every other request body (JSON, forms), and how long any body may take to arrive.
+    json_max_bytes: int = Field(default=1024 * 1024, ge=1024)
+    body_read_timeout_s: float = Field(default=60.0, gt=0)
     # Uploads one server process reads at once; more wait their turn (see app/uploads/slots.py).
     upload_concurrency: int = Field(default=2, ge=1)
     # Helper processes that read uploaded files, and how long one file may take to read.
@@ -46,6 +49,8 @@ class Settings(BaseSettings):
     # A running job's lease on its row, renewed by a heartbeat every sixth of it; the sweeper
     # requeues a run whose lease has expired (its worker is gone), whatever its time limit.
     job_lease_s: int = Field(default=30, ge=2)
+    # Simulations one user may have queued or running at once; more get 429.
+    simulations_per_user: int = Field(default=3, ge=1)
     seed_demo: bool = True
     # After every succeeded analysis: nothing, a check against the model, or a calibration.
     auto_simulation: Literal["off", "check", "calibration"] = "off"
