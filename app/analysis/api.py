@@ -1,5 +1,5 @@
 """Analysis API: a run's status, progress and result (for clients that poll), a recording
-with every run of it, and a re-analysis."""
+with every run of it and its reported values, and a re-analysis."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from fastapi import APIRouter
 
 from app.analysis import service
 from app.analysis.job import reanalyse_and_queue
+from app.analysis.reported_value import reported_history
 from app.analysis.schemas import (
     AnalysisRunRead,
     AnalysisRunSummary,
@@ -39,9 +40,11 @@ def read_recording(
     recording, history = service.view_recording(
         session=session, recording_id=recording_id, user=user
     )
+    reported = reported_history(session=session, recording_id=recording.id, runs=history)
     return RecordingWithRuns(
         **RecordingRead.model_validate(recording).model_dump(),
         runs=[AnalysisRunSummary.model_validate(run) for run in history],
+        reported=reported[0] if reported else None,
     )
 
 

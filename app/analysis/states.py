@@ -9,9 +9,16 @@ from datetime import datetime
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.analysis.headline import HEADLINE_COLUMNS, RunHeadline, headline_values
+from app.analysis.headline import RunHeadline, headline_values
 from app.analysis.models import AnalysisRun
-from app.analysis.reported import latest_run_id, reported_run_id
+from app.analysis.reported import (
+    REPORTED_CHOICE,
+    current_choice,
+    latest_run_id,
+    reported_headline_columns,
+    reported_run_id,
+    reported_source,
+)
 from app.audit.service import record_event
 from app.core.errors import PermissionDeniedError
 from app.identity.models import User
@@ -31,6 +38,7 @@ class RecordingState(RunHeadline):
     run_status: str | None
     run_progress: float | None
     result_run_id: int | None
+    reported_source: str | None
 
 
 # Built once: an alias makes a proxy of each of the table's columns, and per call that cost
@@ -61,11 +69,13 @@ def recording_states(
             latest.c.status,
             latest.c.progress,
             result.c.id.label("result_run_id"),
-            *(result.c[column.key] for column in HEADLINE_COLUMNS),
+            *reported_headline_columns(result),
+            reported_source(),
         )
         .join(Visit, Visit.id == Recording.visit_id)
         .outerjoin(latest, latest.c.id == latest_run_id(Recording.id))
         .outerjoin(result, result.c.id == reported_run_id(Recording.id))
+        .outerjoin(REPORTED_CHOICE, current_choice(Recording.id))
         .where(Visit.patient_id == patient_id, Recording.visit_id.in_(list(visit_ids)))
         .order_by(Recording.id)
     ).all()
@@ -80,6 +90,7 @@ def recording_states(
             run_status=row.status,
             run_progress=row.progress,
             result_run_id=row.result_run_id,
+            reported_source=row.reported_source if row.result_run_id is not None else None,
             **headline_values(row),
         )
         for row in rows

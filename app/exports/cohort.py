@@ -16,11 +16,16 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import Select, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.analysis.models import AnalysisRun
-from app.analysis.reported import reported_run_id
+from app.analysis.reported import (
+    REPORTED_CHOICE,
+    current_choice,
+    reported_run_id,
+    reported_simulation_id,
+)
 from app.audit.service import Actor, record_event
 from app.exports.columns import (
     CALIBRATION,
@@ -63,8 +68,16 @@ def cohort_query(filters: CohortFilter) -> Select[*tuple[Any, ...]]:
         .join(Patient, Patient.id == Visit.patient_id)
         .join(FIRST_VISIT, FIRST_VISIT.c.patient_id == Patient.id)
         .join(RESULTS, RESULTS.c.run_id == AnalysisRun.id)
+        .outerjoin(REPORTED_CHOICE, current_choice(AnalysisRun.recording_id))
         .outerjoin(LATEST_CALIBRATION, LATEST_CALIBRATION.c.analysis_run_id == AnalysisRun.id)
-        .outerjoin(CALIBRATION, CALIBRATION.id == LATEST_CALIBRATION.c.simulation_run_id)
+        # The reported calibration where the run reports one, else its latest.
+        .outerjoin(
+            CALIBRATION,
+            CALIBRATION.id
+            == func.coalesce(
+                reported_simulation_id(AnalysisRun.id), LATEST_CALIBRATION.c.simulation_run_id
+            ),
+        )
         .where(AnalysisRun.status == RunStatus.SUCCEEDED.value)
     )
     if not filters.all_runs:

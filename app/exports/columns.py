@@ -15,6 +15,7 @@ from sqlalchemy.orm import aliased
 from sqlalchemy.types import TypeEngine
 
 from app.analysis.models import AnalysisRun
+from app.analysis.reported import reported_source_of_run
 from app.analysis.result import StoredAnalysis, StoredCycle, StoredEstimate, StoredRecording
 from app.exports.sql import (
     DaysBetween,
@@ -217,8 +218,8 @@ COLUMNS: tuple[ExportColumn, ...] = (
     text("estimator_version", "Estimator that computed the run", AnalysisRun.estimator_version),
     integer(
         "simulation_run_id",
-        "The run's latest succeeded calibration against the model; the calibrated columns "
-        "are empty without one",
+        "The run's reported calibration, else its latest succeeded calibration against the "
+        "model; the calibrated columns are empty without one",
         CALIBRATION.id,
     ),
     number(
@@ -283,6 +284,12 @@ COLUMNS: tuple[ExportColumn, ...] = (
     integer("ipc_sessions_per_day", "IPC sessions per day", Visit.ipc_sessions_per_day),
     text("bandaging", "Bandaging in effect", Visit.bandaging),
     text("stockings", "Compression stockings in effect", Visit.stockings),
+    text(
+        "reported",
+        "Which values are reported for the recording: standard (mu_kpa, k_m2) or calibrated "
+        "(mu_calibrated_kpa, k_calibrated_m2); empty for a run that is not reported",
+        reported_source_of_run(AnalysisRun.__table__),
+    ),
 )
 
 HEADER = tuple(column.name for column in COLUMNS)

@@ -20,9 +20,16 @@ from app.analysis import presentation
 from app.analysis.chart import run_chart
 from app.analysis.job import reanalyse_and_queue
 from app.analysis.presentation import progress_links
+from app.analysis.reported_value import reported_history
 from app.analysis.result import StoredAnalysis
-from app.analysis.schemas import ReanalyseRequest
-from app.analysis.service import chosen_run, run_parameters, view_recording, view_run
+from app.analysis.schemas import ReanalyseRequest, ReportedChoiceRequest
+from app.analysis.service import (
+    chosen_run,
+    run_parameters,
+    runs_of_recording,
+    view_recording,
+    view_run,
+)
 from app.core.deps import SessionDep, SettingsDep
 from app.core.errors import DomainError, NotFoundError, UnprocessableError
 from app.core.schemas import EntityId
@@ -38,6 +45,7 @@ from app.recordings.parameter_form import (
 )
 from app.simulations import form as simulation_form
 from app.simulations.job import queue_simulation
+from app.simulations.reporting import choose_reported, reported_section
 from app.simulations.section import simulation_section
 from app.web.charts import figure_json
 from app.web.forms import FormDep
@@ -77,6 +85,7 @@ def analysis_context(
         "warnings": stored.warnings if stored else [],
         "parameters": presentation.parameter_rows(run),
         "history": presentation.history_rows(history),
+        "runs": history,
         "chart": drawn,
         "figure": figure_json(drawn.figure) if drawn.figure else None,
         "parameter_fieldsets": FORM_FIELDSETS,
@@ -98,6 +107,7 @@ def analysis_page(
     simulation_values: dict[str, str] | None = None,
     simulation_errors: dict[str, str] | None = None,
     status_code: int = 200,
+    reported_error: str | None = None,
 ) -> HTMLResponse:
     context = analysis_context(
         session=session, user=user, recording_id=recording_id, run_id=run_id, data_dir=data_dir
@@ -117,6 +127,9 @@ def analysis_page(
         simulation_errors=simulation_errors or {},
         **context,
         **simulations,
+        **reported_section(
+            session=session, run=context["run"], history=context["runs"], error=reported_error
+        ),
     )
 
 
@@ -156,6 +169,13 @@ def recording_report(
     settings: SettingsDep,
     run: int | None = None,
 ) -> HTMLResponse:
+    if run is None:  # the report is of the reported run unless another is asked for
+        reported = reported_history(
+            session=session,
+            recording_id=recording_id,
+            runs=runs_of_recording(session=session, recording_id=recording_id),
+        )
+        run = reported[0].analysis_run_id if reported else None
     context = analysis_context(
         session=session,
         user=user,
@@ -254,3 +274,47 @@ def request_simulation(
             status_code=422,
         )
     return RedirectResponse(f"/recordings/{recording_id}?run={run_id}#simulations", status_code=303)
+
+
+@router.post("/recordings/{recording_id}/reported")
+def choose_reported_values(
+    request: Request,
+    recording_id: EntityId,
+    user: ClinicianUser,
+    session: SessionDep,
+    settings: SettingsDep,
+    form: FormDep,
+) -> Response:
+    """Report the run or calibration the form names, with its reason; 303 back to the page,
+    or the page again with the reason it was refused."""
+    run_id = shown_run(form)
+    try:
+        choice = ReportedChoiceRequest.model_validate(
+            {
+                "analysis_run_id": form.get("analysis_run_id"),
+                "simulation_run_id": form.get("simulation_run_id") or None,
+                "reason": form.get("reason") or "",
+            }
+        )
+        choose_reported(session=session, recording_id=recording_id, request=choice, user=user)
+    except ValidationError as error:
+        problem = error.errors()[0]
+        field = ".".join(str(part) for part in problem["loc"])
+        message = f"{field}: {problem['msg']}"
+    except UnprocessableError as error:
+        message = error.message
+    else:
+        return RedirectResponse(
+            f"/recordings/{recording_id}?run={run_id or choice.analysis_run_id}#reported",
+            status_code=303,
+        )
+    return analysis_page(
+        request,
+        session=session,
+        user=user,
+        recording_id=recording_id,
+        run_id=run_id,
+        data_dir=settings.data_dir,
+        reported_error=message,
+        status_code=422,
+    )

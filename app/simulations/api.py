@@ -1,9 +1,13 @@
-"""Simulation API: request a re-simulation or calibration of an analysis run, read it back."""
+"""Simulation API: request a re-simulation or calibration of an analysis run, read it back;
+choose the run or calibration reported for a recording."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter, status
 
+from app.analysis.reported_value import reported_history
+from app.analysis.schemas import ReportedChoiceRequest, ReportedRead
+from app.analysis.service import runs_of_recording
 from app.core.deps import SessionDep
 from app.core.schemas import EntityId
 from app.identity.deps import ClinicalUser, ClinicianUser
@@ -11,6 +15,7 @@ from app.jobs.dispatcher import DispatcherDep
 from app.simulations import service
 from app.simulations.job import queue_simulation
 from app.simulations.parameters import SimulationParameters
+from app.simulations.reporting import choose_reported
 from app.simulations.schemas import SimulationRequest, SimulationRunRead, SimulationRunSummary
 
 router = APIRouter(tags=["simulations"])
@@ -55,3 +60,19 @@ def read_simulation(
     return SimulationRunRead.model_validate(
         service.view_simulation(session=session, simulation_id=simulation_id, user=user)
     )
+
+
+@router.put(
+    "/recordings/{recording_id}/reported",
+    response_model=ReportedRead,
+    tags=["recordings"],
+    responses={422: {"description": "A run of another recording, or one not succeeded"}},
+)
+def choose_reported_values(
+    recording_id: EntityId, body: ReportedChoiceRequest, user: ClinicianUser, session: SessionDep
+) -> ReportedRead:
+    """Report one of the recording's runs, or a calibration of one (its calibrated μ and k),
+    with the reason; the choice is audited and can be changed back."""
+    choose_reported(session=session, recording_id=recording_id, request=body, user=user)
+    runs = runs_of_recording(session=session, recording_id=recording_id)
+    return reported_history(session=session, recording_id=recording_id, runs=runs)[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
+from typing import Literal
 
 from pydantic import BaseModel, Field
 
@@ -20,13 +21,17 @@ class CalibratedPoint(Headline):
 
 
 class LimbPoint(RunHeadline):
-    """One limb at one visit: the reported run of its latest recording, and that run's
-    latest calibration (None when it has none)."""
+    """One limb at one visit: the reported values of its latest recording (standard or
+    calibrated, as ``source`` says), and that run's latest calibration (None when it has
+    none)."""
 
     limb: Limb
     affected: bool
     recording_id: int
     analysis_run_id: int
+    source: Literal["standard", "calibrated"] = Field(
+        description="Whether the reported μ and k are the run's own or a calibration's"
+    )
     mu_change_kpa: float | None
     mu_change_pct: float | None
     k_change_m2: float | None
@@ -38,7 +43,11 @@ class LimbRatio(BaseModel):
     """Affected over unaffected limb at one visit (None where either value is missing)."""
 
     mu_ratio: float | None
+    mu_ratio_ci95: tuple[float, float] | None = Field(
+        default=None, description="95 % interval, from the two legs' intervals"
+    )
     k_ratio: float | None
+    k_ratio_ci95: tuple[float, float] | None = None
 
 
 class TrendVisit(BaseModel):

@@ -10,9 +10,15 @@ from typing import Any
 from sqlalchemy import Row, Select, bindparam, select
 from sqlalchemy.orm import Session
 
-from app.analysis.headline import HEADLINE_COLUMNS, RunHeadline, headline_values, interval
+from app.analysis.headline import RunHeadline, headline_values, interval
 from app.analysis.models import AnalysisRun
-from app.analysis.reported import reported_run_id
+from app.analysis.reported import (
+    REPORTED_CHOICE,
+    current_choice,
+    reported_headline_columns,
+    reported_run_id,
+    reported_source,
+)
 from app.audit.service import record_event
 from app.core.db import among_ids
 from app.core.errors import PermissionDeniedError
@@ -24,19 +30,22 @@ from app.recordings.models import Recording
 from app.simulations.models import SimulationRun
 from app.simulations.service import latest_succeeded_calibrations
 from app.trends.schemas import CalibratedPoint, LimbPoint, LimbRatio, TrendRead, TrendVisit
+from app.trends.significance import ratio_interval
 from app.visits.models import Visit
 from app.visits.schemas import Treatment
 from app.visits.service import visits_of
 
 
 class Measurement(RunHeadline):
-    """The headline numbers of one limb at one visit: its recording's reported run."""
+    """The headline numbers of one limb at one visit: its recording's reported values,
+    standard or calibrated (``source``)."""
 
     visit_id: int
     recording_id: int
     run_id: int
     limb: str
     affected: bool
+    source: str = "standard"
     calibrated: CalibratedPoint | None = None
 
 
@@ -81,11 +90,13 @@ def _measurements_of_a_patient() -> Select[*tuple[Any, ...]]:
             AnalysisRun.id.label("run_id"),
             Recording.limb,
             Recording.affected,
-            *HEADLINE_COLUMNS,
+            *reported_headline_columns(AnalysisRun.__table__),
+            reported_source(),
             *CALIBRATION_COLUMNS,
         )
         .join(Visit, Visit.id == Recording.visit_id)
         .join(AnalysisRun, AnalysisRun.id == reported_run_id(Recording.id))
+        .outerjoin(REPORTED_CHOICE, current_choice(Recording.id))
         .outerjoin(calibrations, calibrations.c.analysis_run_id == AnalysisRun.id)
         .outerjoin(SimulationRun, SimulationRun.id == calibrations.c.simulation_run_id)
         .where(Visit.patient_id == bindparam("patient_id"))
@@ -111,6 +122,7 @@ def patient_measurements(session: Session, patient_id: int) -> list[Measurement]
             limb=row.limb,
             affected=row.affected,
             **headline_values(row),
+            source=row.reported_source,
             calibrated=calibrated_point(row),
         )
         for row in rows
@@ -138,9 +150,20 @@ def limb_ratio(points: Sequence[LimbPoint]) -> LimbRatio | None:
     unaffected = [p for p in points if not p.affected]
     if len(affected) != 1 or len(unaffected) != 1:
         return None
+    a, u = affected[0], unaffected[0]
     return LimbRatio(
-        mu_ratio=ratio(affected[0].mu_kpa, unaffected[0].mu_kpa),
-        k_ratio=ratio(affected[0].k_m2, unaffected[0].k_m2),
+        mu_ratio=ratio(a.mu_kpa, u.mu_kpa),
+        mu_ratio_ci95=(
+            None
+            if a.mu_kpa is None or u.mu_kpa is None
+            else ratio_interval(a.mu_kpa, a.mu_ci95_kpa, u.mu_kpa, u.mu_ci95_kpa)
+        ),
+        k_ratio=ratio(a.k_m2, u.k_m2),
+        k_ratio_ci95=(
+            None
+            if a.k_m2 is None or u.k_m2 is None
+            else ratio_interval(a.k_m2, a.k_ci95_m2, u.k_m2, u.k_ci95_m2)
+        ),
     )
 
 
@@ -175,6 +198,7 @@ def build_trend(
                 k_m2=measurement.k_m2,
                 k_ci95_m2=measurement.k_ci95_m2,
                 k_status=measurement.k_status,
+                source=measurement.source,
                 mu_change_kpa=mu_change,
                 mu_change_pct=mu_pct,
                 k_change_m2=k_change,
@@ -282,7 +306,14 @@ def course_summaries(
         .order_by(Recording.id)
     ).all()
     runs = session.execute(
-        select(AnalysisRun.id, AnalysisRun.recording_id, *HEADLINE_COLUMNS).where(
+        select(
+            AnalysisRun.id,
+            AnalysisRun.recording_id,
+            *reported_headline_columns(AnalysisRun.__table__),
+            reported_source(),
+        )
+        .outerjoin(REPORTED_CHOICE, current_choice(AnalysisRun.recording_id))
+        .where(
             among_ids(
                 session, AnalysisRun.recording_id, [recording.id for recording in recordings]
             ),
@@ -312,6 +343,7 @@ def course_summaries(
             limb=recording.limb,
             affected=recording.affected,
             **headline_values(run),
+            source=run.reported_source,
         )
 
     summaries = {}

@@ -162,3 +162,25 @@ def _plusminus_factor(log_uncertainty: float | None) -> str:
     if log_uncertainty is None:
         return ""
     return f" (a factor of {format_number(math.exp(log_uncertainty), 2)} either way)"
+
+
+def ratio_interval(
+    numerator: float, numerator_ci: Interval, denominator: float, denominator_ci: Interval
+) -> Interval:
+    """The 95 % interval of numerator ÷ denominator from the two intervals, combined in
+    quadrature on the log scale (the half-widths of ln numerator and ln denominator, as
+    for k's change): symmetric on log, as a ratio's uncertainty is. None where either value
+    or interval is missing or not positive."""
+    if numerator <= 0 or denominator <= 0 or numerator_ci is None or denominator_ci is None:
+        return None
+    if not (
+        _valid_interval(numerator_ci, positive=True)
+        and _valid_interval(denominator_ci, positive=True)
+    ):
+        return None
+    width = combined(
+        half_width(math.log(numerator_ci[0]), math.log(numerator_ci[1])),
+        half_width(math.log(denominator_ci[0]), math.log(denominator_ci[1])),
+    )
+    ratio = numerator / denominator
+    return (ratio * math.exp(-width), ratio * math.exp(width))

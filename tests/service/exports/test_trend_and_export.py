@@ -158,6 +158,14 @@ def test_cohort_export_filters_and_history(course: Course):
     ).json()
     clinic.wait_for_run(reanalysed["id"])
 
+    _, reported = course.export(stage="I")  # a re-analysis is reported only when chosen
+    assert [int(r["analysis_run_id"]) for r in reported] == [accepted["analysis_run_id"]]
+    chosen = clinic.client.put(
+        f"{API_PREFIX}/recordings/{accepted['recording_id']}/reported",
+        json={"analysis_run_id": reanalysed["id"], "reason": "b measured at 40 mm"},
+        headers=clinic.headers(),
+    )
+    assert chosen.status_code == 200, chosen.text
     _, latest = course.export(stage="I")
     assert [int(r["analysis_run_id"]) for r in latest] == [reanalysed["id"]]
     assert float(latest[0]["b_mm"]) == 40.0

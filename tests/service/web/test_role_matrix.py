@@ -51,6 +51,7 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("GET", "/recordings/{recording_id}"): CLINICAL,
     ("GET", "/recordings/{recording_id}/raw"): CLINICAL,
     ("POST", "/recordings/{recording_id}/reanalyse"): CLINICIAN,
+    ("PUT", "/recordings/{recording_id}/reported"): CLINICIAN,
     ("GET", "/visits/{visit_id}/recordings"): CLINICAL,
     ("PATCH", "/recordings/{recording_id}"): CLINICIAN,
     ("DELETE", "/recordings/{recording_id}"): ADMIN,
