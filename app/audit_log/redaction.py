@@ -13,7 +13,8 @@ REDACTED = "[redacted]"
 # Which audited values identify a person, per entity type.
 IDENTIFYING_FIELDS: dict[str, frozenset[str]] = {
     "patient": frozenset(PATIENT_IDENTIFYING_FIELDS),
-    "visit": frozenset({"notes"}),
+    # A visit's exact moment, with the study code, points to the person seen that day.
+    "visit": frozenset({"notes", "visit_at"}),
     # A file's original name may carry the patient's name.
     "recording": frozenset({"original_filename"}),
 }

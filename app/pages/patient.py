@@ -26,7 +26,7 @@ from app.identity.models import User
 from app.patients import service
 from app.patients.models import Patient
 from app.patients.service import TRAIL, get_patient
-from app.trends.charts import MU, K, has_measurements, trend_figure
+from app.trends.charts import MU, K, has_measurements, ratio_figure, trend_figure
 from app.trends.schemas import TrendRead
 from app.trends.service import CourseSummary, audit_trend_view, course_summaries, trend_of
 from app.trends.summary import k_change_of, limb_courses, mu_change_of
@@ -161,6 +161,9 @@ def patient_page(
                 "k": figure_json(trend_figure(trend, K)),
             }
         context["ratios"] = [v for v in trend.visits if v.affected_to_unaffected is not None]
+        ratios = ratio_figure(trend)
+        if ratios is not None:
+            context["figures"]["ratio"] = figure_json(ratios)
     return render(
         request,
         "patients/detail.html",
@@ -173,6 +176,7 @@ def patient_page(
             for v in visits
         },
         visit_total=overview.visit_total,
+        first_visit_at=visits[0].visit_at if visits else None,
         timeline_limit=TIMELINE_LIMIT,
         **context,
     )

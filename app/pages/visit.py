@@ -12,7 +12,7 @@ from app.core.schemas import EntityId
 from app.identity.deps import StaffUser
 from app.patients.service import view_patient
 from app.visits.schemas import Treatment
-from app.visits.service import view_visit
+from app.visits.service import view_visit, visits_of
 from app.visits.treatment import treatment_lines
 from app.web.templates import render
 
@@ -32,9 +32,12 @@ def visit_page(
         if user.is_clinical
         else []
     )
+    # The pseudonymous view counts days from the patient's first visit instead of dates.
+    (first, *_), _ = visits_of(session=session, patient_id=patient.id, limit=1)
     return render(
         request,
         "visits/detail.html",
+        first_visit_at=first.visit_at,
         user=user,
         nav="patients",
         visit=visit,

@@ -122,34 +122,35 @@ def _signed(value: float) -> str:
 
 
 VERDICT = {
-    Direction.UP: "larger than the measurement uncertainty",
-    Direction.DOWN: "larger than the measurement uncertainty",
+    Direction.UP: "beyond the measurement uncertainty",
+    Direction.DOWN: "beyond the measurement uncertainty",
     Direction.FLAT: "within the measurement uncertainty",
     Direction.UNKNOWN: "but its measurement uncertainty is not known, so it cannot be judged",
 }
 
 
+# Neutral words: a change is higher or lower than the baseline, never better or worse.
 def describe_mu(change: Change) -> str:
-    """E.g. "μ rose 4.1 kPa since baseline, larger than the measurement uncertainty (±1.2 kPa)"."""
+    """E.g. "μ 4.1 kPa higher than baseline, beyond the measurement uncertainty (±1.2 kPa)"."""
     size = _size(change.delta)
     if change.direction is Direction.UP:
-        head = f"μ rose {size} kPa since baseline"
+        head = f"μ {size} kPa higher than baseline"
     elif change.direction is Direction.DOWN:
-        head = f"μ fell {size} kPa since baseline"
+        head = f"μ {size} kPa lower than baseline"
     else:
-        head = f"μ changed by {_signed(change.delta)} kPa since baseline"
+        head = f"μ {_signed(change.delta)} kPa from baseline"
     return f"{head}, {VERDICT[change.direction]}{_plusminus(change.uncertainty, ' kPa')}."
 
 
 def describe_k(change: Change) -> str:
-    """E.g. "k changed by −12 % since baseline, within the measurement uncertainty"."""
+    """E.g. "k −12 % from baseline, within the measurement uncertainty"."""
     percent = change.percent
     if change.direction is Direction.UP:
-        head = f"k rose {_size(percent)} % since baseline"
+        head = f"k {_size(percent)} % higher than baseline"
     elif change.direction is Direction.DOWN:
-        head = f"k fell {_size(percent)} % since baseline"
+        head = f"k {_size(percent)} % lower than baseline"
     else:
-        head = f"k changed by {_signed(percent)} % since baseline"
+        head = f"k {_signed(percent)} % from baseline"
     return f"{head}, {VERDICT[change.direction]}{_plusminus_factor(change.uncertainty)}."
 
 

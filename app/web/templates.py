@@ -9,6 +9,7 @@ from fastapi import Request
 from fastapi.responses import HTMLResponse
 from fastapi.templating import Jinja2Templates
 
+from app.core.units import SECONDS_PER_DAY
 from app.web.csrf import CSRF_FIELD, csrf_token
 from app.web.numbers import format_number, format_permeability
 from app.web.paths import PLOTLY_URL, TEMPLATE_DIR
@@ -37,6 +38,14 @@ environment.filters["number"] = format_number
 environment.filters["permeability"] = format_permeability
 environment.filters["local_time"] = local_time
 environment.filters["local_date"] = local_date
+
+
+def visit_day(moment: datetime, first_visit_at: datetime) -> int:
+    """Whole days from the patient's first visit: when a visit was, in the pseudonymous view."""
+    return int((moment - first_visit_at).total_seconds() // SECONDS_PER_DAY)
+
+
+environment.filters["visit_day"] = visit_day
 environment.globals["version"] = __version__
 environment.globals["plotly_url"] = PLOTLY_URL
 

@@ -40,7 +40,7 @@ DEMO_PASSWORDS = {
     "therapist": ("therapist@demo.chamberlab", "demo-therapist-1"),
     "admin": ("admin@demo.chamberlab", "demo-admin-123"),
 }
-STARTUP_TIMEOUT_S = 60
+STARTUP_TIMEOUT_S = 180  # a loaded machine takes over a minute to migrate and seed the demo
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -297,9 +297,9 @@ def test_the_patient_page_draws_both_trends_with_intervals_baselines_and_treatme
     left_mu = next(t for t in role_of(drawn["mu"], "measurement") if "left" in t["name"])
     assert left_mu["y"] == [8.0, 10.0, 12.0]
     text = html.unescape(page.text)
-    assert "μ rose 4.0 kPa since baseline, larger than the measurement uncertainty" in text
-    assert "k fell 75 % since baseline, larger than the measurement uncertainty" in text
-    assert "μ changed by 0.0 kPa since baseline, within the measurement uncertainty" in text
+    assert "μ 4.0 kPa higher than baseline, beyond the measurement uncertainty" in text
+    assert "k 75 % lower than baseline, beyond the measurement uncertainty" in text
+    assert "μ 0.0 kPa from baseline, within the measurement uncertainty" in text
     assert "Affected ÷ unaffected leg" in text
     for visit in visits:
         assert f'href="/visits/{visit.id}"' in page.text
@@ -333,7 +333,7 @@ def test_names_and_treatment_text_are_escaped_in_the_page_and_the_chart_json(
     assert EVIL not in page.text
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page.text
     blocks = re.findall(r'<script type="application/json"[^>]*>(.*?)</script>', page.text, re.S)
-    assert len(blocks) == 2
+    assert len(blocks) == 3  # μ, k and the affected ÷ unaffected ratio
     for block in blocks:
         assert "<" not in block and ">" not in block
     bands = role_of(figures(page.text)["mu"], "treatment")[0]
@@ -504,3 +504,73 @@ def test_pages_need_a_login(make_client: Callable[..., TestClient], postgres_url
     answer = anonymous.get("/patients", follow_redirects=False)
     assert answer.status_code == 303
     assert answer.headers["location"].startswith("/login?next=")
+
+
+def exact_dates(visits: list[Visit]) -> list[str]:
+    """Every way a page prints a visit's moment: its date, in the visit's own time zone."""
+    return [visit.visit_at.strftime("%Y-%m-%d") for visit in visits]
+
+
+def test_the_pseudonymous_view_shows_days_since_the_first_visit_never_a_date(
+    clinic: Clinic,
+) -> None:
+    patient, visits = measured_patient(clinic, name="Dated Patient")
+    clinician = clinic.client("clinician")
+    admin = clinic.client("admin")
+    pages = [
+        "/patients",
+        f"/patients?q={patient.study_code}",
+        f"/patients/{patient.id}",
+        *(f"/visits/{visit.id}" for visit in visits),
+        "/admin/audit",
+        f"/admin/audit?patient_id={patient.id}",
+        "/admin/export",
+        "/admin/users",
+    ]
+    for path in pages:
+        page = admin.get(path)
+        assert page.status_code == 200, path
+        for date in exact_dates(visits):
+            assert date not in page.text, (path, date)
+    patient_page = html.unescape(admin.get(f"/patients/{patient.id}").text)
+    for days in (0, 28, 56):
+        assert f"day {days} since the first visit" in patient_page
+    visit_page = html.unescape(admin.get(f"/visits/{visits[2].id}").text)
+    assert "Visit day 56 since the first visit" in visit_page
+    # The clinician still sees the dates.
+    assert exact_dates(visits)[0] in clinician.get(f"/patients/{patient.id}").text
+
+
+def test_the_error_list_names_each_field_and_required_fields_are_marked(clinic: Clinic) -> None:
+    patient = new_patient(clinic.database_url, clinic.users["clinician"])
+    client = clinic.client()
+    blank = dict.fromkeys(("name", "diagnosis", "stage", "affected_side", "sex"), "")
+    answer = post_form(
+        client, f"/patients/{patient.id}/edit", {**PATIENT_FORM, **blank, "study_code": ""}
+    )
+    assert answer.status_code == 422
+    alert = re.search(
+        r'<div class="notice notice-error" role="alert">(.*?)</div>', answer.text, re.S
+    )
+    assert alert, "no error list"
+    items = [
+        " ".join(re.sub(r"<[^>]+>", "", li).split())
+        for li in re.findall(r"<li>(.*?)</li>", alert.group(1), re.S)
+    ]
+    assert items == [
+        "Study code: Required.",
+        "Name: Required.",
+        "Sex: Required.",
+        "Diagnosis: Required.",
+        "ISL stage: Required.",
+        "Affected side: Required.",
+    ]
+    assert 'href="#f-name"' in alert.group(1)
+    form = client.get("/patients/new").text
+    # Each attribute stands apart: "required" ran into the next one ("requiredmaxlength=").
+    assert not re.search(r"required[a-z]", form)
+    assert re.search(r'<input id="f-name" [^>]*\brequired maxlength="200"', form)
+    name_label = re.search(r'<label for="f-name">(.*?)</label>', form, re.S).group(1)
+    assert 'class="required-mark"' in name_label
+    hospital_label = re.search(r'<label for="f-hospital_number">(.*?)</label>', form, re.S).group(1)
+    assert "required-mark" not in hospital_label

@@ -110,11 +110,16 @@ def test_the_trend_has_the_calibrated_values_and_a_switch(calibrated):
         figure = figures[name]
         (menu,) = figure["layout"]["updatemenus"]
         labels = [button["label"] for button in menu["buttons"]]
-        assert labels == ["Standard values", "Calibrated values"]
+        assert labels == ["Reported values", "Calibrated values"]
         roles = [trace["meta"]["role"] for trace in figure["data"]]
         standard, calibrated_view = (button["args"][0]["visible"] for button in menu["buttons"])
         shown = [role for role, visible in zip(roles, calibrated_view, strict=True) if visible]
-        assert sorted(shown) == ["calibrated baseline", "calibrated measurement", "treatment"]
+        # (with the band of the baseline's interval where the calibration has one)
+        assert sorted(r for r in shown if r != "calibrated baseline band") == [
+            "calibrated baseline",
+            "calibrated measurement",
+            "treatment",
+        ]
         assert "calibrated measurement" not in [
             role for role, visible in zip(roles, standard, strict=True) if visible
         ]

@@ -94,17 +94,16 @@ def test_k_must_be_positive_to_compare() -> None:
 def test_the_words_say_the_size_the_direction_and_the_verdict() -> None:
     rose = mu_change(8.0, (7.5, 8.5), 12.1, (11.5, 12.7))
     assert describe_mu(rose) == (
-        "μ rose 4.1 kPa since baseline, larger than the measurement uncertainty (±0.78 kPa)."
+        "μ 4.1 kPa higher than baseline, beyond the measurement uncertainty (±0.78 kPa)."
     )
     fell = mu_change(12.0, (11.0, 13.0), 8.0, (7.0, 9.0))
-    assert describe_mu(fell).startswith("μ fell 4.0 kPa since baseline, larger than")
+    assert describe_mu(fell).startswith("μ 4.0 kPa lower than baseline, beyond")
     within = k_change(1e-13, (0.5e-13, 2e-13), 0.88e-13, (0.44e-13, 1.76e-13))
     assert describe_k(within) == (
-        "k changed by −12 % since baseline, within the measurement uncertainty "
-        "(a factor of 2.7 either way)."
+        "k −12 % from baseline, within the measurement uncertainty (a factor of 2.7 either way)."
     )
     assert describe_mu(mu_change(8.0, (7.0, 9.0), 8.0, (7.0, 9.0))).startswith(
-        "μ changed by 0.0 kPa since baseline, within"
+        "μ 0.0 kPa from baseline, within"
     )
 
 
