@@ -80,7 +80,7 @@ CALIBRATED = {
         MU,
         key="mu_calibrated",
         symbol="μ calibrated",
-        title="Tissue stiffness (shear modulus μ), calibrated against the skin",
+        title="Tissue stiffness (shear modulus μ), calibrated",
         value=lambda p: p.calibrated.mu_kpa if p.calibrated else None,
         interval=lambda p: p.calibrated.mu_ci95_kpa if p.calibrated else None,
         view="calibrated",
@@ -89,7 +89,7 @@ CALIBRATED = {
         K,
         key="k_calibrated",
         symbol="k calibrated",
-        title="Fluid mobility (permeability k), at the patient's calibrated M",
+        title="Fluid mobility (permeability k), calibrated",
         value=lambda p: p.calibrated.k_m2 if p.calibrated else None,
         interval=lambda p: p.calibrated.k_ci95_m2 if p.calibrated else None,
         view="calibrated",
@@ -99,8 +99,8 @@ VIEW_LABELS = {"standard": "Reported values", "calibrated": "Calibrated values"}
 # What a view without a single point says instead, in the middle of the plot.
 EMPTY_VIEW = {
     "standard": "No {symbol} could be determined at any visit yet",
-    "calibrated": "No calibrated values: no analysis of these visits has been calibrated "
-    "against the model (calibrate from a recording's analysis page)",
+    "calibrated": "No calibrated values: no analysis of these visits<br>has been calibrated "
+    "against the model (calibrate from<br>a recording's analysis page)",
 }
 SOURCE_WORDS = {"standard": "standard values", "calibrated": "calibrated values"}
 SOURCE_SYMBOLS = {"standard": "circle", "calibrated": "diamond"}

@@ -86,7 +86,7 @@ def test_a_clinician_checks_and_calibrates_an_analysis(page, live_server, tmp_pa
     chart.locator(".updatemenu-button", has_text="Calibrated values").click()
     page.wait_for_timeout(300)
     title = chart.locator(".gtitle").text_content()
-    assert "calibrated against the skin" in title
+    assert "(shear modulus μ), calibrated" in title
     shown = page.evaluate(
         """() => document.querySelector("[data-figure='fig-trend-mu']").data
             .filter((t) => t.visible !== false && (t.meta || {}).role === "calibrated measurement")
