@@ -20,8 +20,18 @@ def test_the_duplicate_notice_is_hidden_unless_the_file_is_a_duplicate(page) -> 
     assert duplicate.count() == 1
     assert not duplicate.is_visible()
     assert not page.get_by_text("Store a second copy anyway").is_visible()
+    # The steps are numbered as shown (by a CSS counter over the visible steps): the preview
+    # step, hidden until a file is read, no longer leaves a gap ("1." then "3.").
+    steps = page.locator("h2.step")
+    assert page.locator("[data-preview]").is_hidden()
+    assert [text[:1].isdigit() for text in steps.all_inner_texts()] == [False] * steps.count()
+    assert "counter(step)" in steps.first.evaluate("h => getComputedStyle(h, '::before').content")
     # Required fields carry their mark beside the label.
-    assert page.locator("label[for='f-limb'] .required-mark").is_visible()
+    mark = page.locator("label[for='f-limb']").evaluate(
+        "l => getComputedStyle(l, '::after').content"
+    )
+    assert mark == '" *"'
+    assert page.get_by_label("Leg", exact=True).count() == 1  # the mark is not in its name
 
 
 def test_the_new_visit_form_keeps_the_browsers_utc_offset(browser, live_server) -> None:

@@ -72,7 +72,7 @@ def test_patient_page_draws_the_trends_with_intervals_baselines_and_treatment(pa
         "() => document.querySelector('[data-figure=\"fig-trend-k\"]').layout.yaxis2.type"
     )
     assert k_axis == "log"
-    assert "since baseline" in page.locator(".course").first.inner_text()
+    assert "than baseline" in page.locator(".course").first.inner_text()
     assert page.locator(".ratio-table tbody tr").count() >= 3
     screenshot(page, "patient-page-1280")
     page.set_viewport_size(TABLET)

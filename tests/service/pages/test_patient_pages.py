@@ -570,7 +570,5 @@ def test_the_error_list_names_each_field_and_required_fields_are_marked(clinic: 
     # Each attribute stands apart: "required" ran into the next one ("requiredmaxlength=").
     assert not re.search(r"required[a-z]", form)
     assert re.search(r'<input id="f-name" [^>]*\brequired maxlength="200"', form)
-    name_label = re.search(r'<label for="f-name">(.*?)</label>', form, re.S).group(1)
-    assert 'class="required-mark"' in name_label
-    hospital_label = re.search(r'<label for="f-hospital_number">(.*?)</label>', form, re.S).group(1)
-    assert "required-mark" not in hospital_label
+    assert '<label for="f-name" class="required">Name</label>' in form
+    assert '<label for="f-hospital_number">Hospital number</label>' in form
