@@ -122,34 +122,35 @@ def _signed(value: float) -> str:
 
 
 VERDICT = {
-    Direction.UP: "larger than the measurement uncertainty",
-    Direction.DOWN: "larger than the measurement uncertainty",
+    Direction.UP: "beyond the measurement uncertainty",
+    Direction.DOWN: "beyond the measurement uncertainty",
     Direction.FLAT: "within the measurement uncertainty",
     Direction.UNKNOWN: "but its measurement uncertainty is not known, so it cannot be judged",
 }
 
 
+# Neutral words: a change is higher or lower than the baseline, never better or worse.
 def describe_mu(change: Change) -> str:
-    """E.g. "μ rose 4.1 kPa since baseline, larger than the measurement uncertainty (±1.2 kPa)"."""
+    """E.g. "μ 4.1 kPa higher than baseline, beyond the measurement uncertainty (±1.2 kPa)"."""
     size = _size(change.delta)
     if change.direction is Direction.UP:
-        head = f"μ rose {size} kPa since baseline"
+        head = f"μ {size} kPa higher than baseline"
     elif change.direction is Direction.DOWN:
-        head = f"μ fell {size} kPa since baseline"
+        head = f"μ {size} kPa lower than baseline"
     else:
-        head = f"μ changed by {_signed(change.delta)} kPa since baseline"
+        head = f"μ {_signed(change.delta)} kPa from baseline"
     return f"{head}, {VERDICT[change.direction]}{_plusminus(change.uncertainty, ' kPa')}."
 
 
 def describe_k(change: Change) -> str:
-    """E.g. "k changed by −12 % since baseline, within the measurement uncertainty"."""
+    """E.g. "k −12 % from baseline, within the measurement uncertainty"."""
     percent = change.percent
     if change.direction is Direction.UP:
-        head = f"k rose {_size(percent)} % since baseline"
+        head = f"k {_size(percent)} % higher than baseline"
     elif change.direction is Direction.DOWN:
-        head = f"k fell {_size(percent)} % since baseline"
+        head = f"k {_size(percent)} % lower than baseline"
     else:
-        head = f"k changed by {_signed(percent)} % since baseline"
+        head = f"k {_signed(percent)} % from baseline"
     return f"{head}, {VERDICT[change.direction]}{_plusminus_factor(change.uncertainty)}."
 
 
@@ -162,3 +163,25 @@ def _plusminus_factor(log_uncertainty: float | None) -> str:
     if log_uncertainty is None:
         return ""
     return f" (a factor of {format_number(math.exp(log_uncertainty), 2)} either way)"
+
+
+def ratio_interval(
+    numerator: float, numerator_ci: Interval, denominator: float, denominator_ci: Interval
+) -> Interval:
+    """The 95 % interval of numerator ÷ denominator from the two intervals, combined in
+    quadrature on the log scale (the half-widths of ln numerator and ln denominator, as
+    for k's change): symmetric on log, as a ratio's uncertainty is. None where either value
+    or interval is missing or not positive."""
+    if numerator <= 0 or denominator <= 0 or numerator_ci is None or denominator_ci is None:
+        return None
+    if not (
+        _valid_interval(numerator_ci, positive=True)
+        and _valid_interval(denominator_ci, positive=True)
+    ):
+        return None
+    width = combined(
+        half_width(math.log(numerator_ci[0]), math.log(numerator_ci[1])),
+        half_width(math.log(denominator_ci[0]), math.log(denominator_ci[1])),
+    )
+    ratio = numerator / denominator
+    return (ratio * math.exp(-width), ratio * math.exp(width))
