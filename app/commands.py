@@ -63,6 +63,7 @@ def serve_command(args: argparse.Namespace) -> int:
     from app.demo.seed import print_demo_credentials, seed_demo_clinic
     from app.jobs.dispatcher import app_dispatcher
     from app.main import SERVER_FACTORY, server_app
+    from app.web.access_log import log_config
 
     settings = get_settings()
     if args.workers < 1:
@@ -83,6 +84,7 @@ def serve_command(args: argparse.Namespace) -> int:
             port=args.port,
             workers=args.workers,
             log_level="info",
+            log_config=log_config(),
         )
         return 0
     app = server_app(settings)
@@ -91,7 +93,7 @@ def serve_command(args: argparse.Namespace) -> int:
         dispatcher.dispatch(ANALYSIS_JOB, seed_demo_clinic(settings))
         print_demo_credentials()
     try:
-        uvicorn.run(app, host=args.host, port=args.port, log_level="info")
+        uvicorn.run(app, host=args.host, port=args.port, log_level="info", log_config=log_config())
     finally:
         dispatcher.stop()
     return 0
