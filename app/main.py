@@ -18,7 +18,7 @@ from app.analysis.api import recording_router as recording_runs_router
 from app.analysis.api import router as analysis_router
 from app.audit_log.api import router as audit_router
 from app.core.config import Settings, get_settings
-from app.core.errors import AuthenticationError, DomainError
+from app.core.errors import AuthenticationError, DomainError, TooManyAttemptsError
 from app.core.schemas import ErrorBody
 from app.exports.api import router as exports_router
 from app.identity.api import auth_router, users_router
@@ -73,8 +73,10 @@ def error_body(code: str, message: str) -> dict[str, str]:
 async def domain_error(request: Request, error: Exception) -> Response:
     assert isinstance(error, DomainError)
     if is_page_request(request):
-        return error_page(request, error.status_code, error.message)
+        return error_page(request, error.status_code, error.message, error.code)
     headers = {"WWW-Authenticate": "Bearer"} if isinstance(error, AuthenticationError) else None
+    if isinstance(error, TooManyAttemptsError) and error.retry_after_s:
+        headers = {"Retry-After": str(error.retry_after_s)}
     return JSONResponse(
         error_body(error.code, error.message), status_code=error.status_code, headers=headers
     )

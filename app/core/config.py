@@ -30,8 +30,9 @@ class Settings(BaseSettings):
     secret_key: SecretStr = SecretStr(EMBEDDED_SECRET_KEY)
     session_idle_minutes: int = 30
     session_absolute_hours: int = 12
-    login_max_failures: int = 5
-    login_lockout_minutes: int = 5
+    # Failed log-ins back off 1, 2, 4 … s up to this, per address and per address and e-mail.
+    login_backoff_max_s: int = Field(default=300, ge=1)
+    login_address_free_failures: int = Field(default=10, ge=0)
     upload_max_bytes: int = 50 * 1024 * 1024
     # Uploads one server process reads at once; more wait their turn (see app/uploads/slots.py).
     upload_concurrency: int = Field(default=2, ge=1)

@@ -52,3 +52,5 @@ class UnprocessableError(DomainError, status_code=422, code="unprocessable"):
 
 class TooManyAttemptsError(DomainError, status_code=429, code="too_many_attempts"):
     """Logins refused for a while after repeated failures."""
+
+    retry_after_s: int | None = None

@@ -11,7 +11,7 @@ from pwdlib import PasswordHash
 from pwdlib.hashers.argon2 import Argon2Hasher
 
 TOKEN_BYTES = 32
-MIN_PASSWORD_LENGTH = 10
+MIN_PASSWORD_LENGTH = 12  # NIST SP 800-63B asks for 8 at least; 12 leaves room for words
 # OWASP's recommended argon2id parameters: 19 MiB, two passes, one lane.
 ARGON2_MEMORY_KIB = 19 * 1024
 ARGON2_TIME_COST = 2

@@ -21,7 +21,7 @@ from app.core.db import session_factory
 from app.identity.models import User
 from app.identity.roles import Role
 from app.identity.schemas import UserCreate
-from app.identity.service import create_user, find_user_by_email
+from app.identity.service import create_user, decide_proposal, find_user_by_email
 from app.patients.schemas import PatientCreate
 from app.patients.service import create_patient
 from app.recordings.models import ChamberTest, Limb
@@ -43,9 +43,9 @@ class DemoUser:
 
 
 DEMO_USERS = (
-    DemoUser("clinician@demo.chamberlab", "Demo Clinician", Role.CLINICIAN, "demo-clinician-1"),
-    DemoUser("therapist@demo.chamberlab", "Demo Therapist", Role.THERAPIST, "demo-therapist-1"),
-    DemoUser("admin@demo.chamberlab", "Demo Admin", Role.ADMIN, "demo-admin-123"),
+    DemoUser("clinician@demo.chamberlab", "Demo Clinician", Role.CLINICIAN, "quiet-harbour-51"),
+    DemoUser("therapist@demo.chamberlab", "Demo Therapist", Role.THERAPIST, "amber-orchard-27"),
+    DemoUser("admin@demo.chamberlab", "Demo Admin", Role.ADMIN, "granite-violet-83"),
 )
 
 
@@ -182,6 +182,12 @@ def seed_demo_clinic(settings: Settings) -> list[int]:
             )
             for demo in DEMO_USERS
         }
+        # The first clinician is the bootstrap; the demo clinician confirms the therapist.
+        for user in users.values():
+            if user.proposed_roles:
+                decide_proposal(
+                    session=session, user_id=user.id, clinician=users[Role.CLINICIAN], confirm=True
+                )
         run_ids = []
         for number, demo in enumerate(DEMO_PATIENTS):
             run_ids += _seed_patient(session, store, demo, users[Role.CLINICIAN], seed=100 * number)

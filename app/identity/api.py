@@ -1,5 +1,6 @@
 """The identity API: ``/auth`` (log in with a cookie and a bearer token, log out, who am
-I) and ``/users`` (the admins' user management)."""
+I, change one's password) and ``/users`` (the admins' user management, and the clinicians'
+confirmation of proposed clinical roles)."""
 
 from __future__ import annotations
 
@@ -11,13 +12,22 @@ from app.core.deps import SessionDep, SettingsDep
 from app.core.schemas import EntityId, Page
 from app.identity import service
 from app.identity.cookies import clear_session_cookie, set_session_cookie
-from app.identity.deps import AdminUser, CurrentUser, current_session
+from app.identity.deps import AdminUser, ClinicianUser, any_session, source_address
 from app.identity.login import log_in, log_out
 from app.identity.models import UserSession
-from app.identity.schemas import LoginRequest, LoginResponse, UserCreate, UserRead, UserUpdate
-from app.web.csrf import csrf_token, rotate_nonce
+from app.identity.schemas import (
+    LoginRequest,
+    LoginResponse,
+    PasswordChange,
+    UserCreate,
+    UserRead,
+    UserUpdate,
+)
+from app.web.csrf import session_csrf_token
 
 auth_router = APIRouter(prefix="/auth", tags=["auth"])
+
+AnySession = Annotated[UserSession, Depends(any_session)]
 
 
 @auth_router.post("/login", response_model=LoginResponse, responses={401: {}, 429: {}})
@@ -28,31 +38,46 @@ def login(
     session: SessionDep,
     settings: SettingsDep,
 ) -> LoginResponse:
-    issued = log_in(session=session, email=data.email, password=data.password, settings=settings)
+    issued = log_in(
+        session=session,
+        email=data.email,
+        password=data.password,
+        address=source_address(request),
+        settings=settings,
+    )
     set_session_cookie(response, issued.token, settings)
-    rotate_nonce(request)
     return LoginResponse(
         token=issued.token,
         expires_at=issued.session.expires_at,
-        csrf_token=csrf_token(request),
+        csrf_token=session_csrf_token(issued.token, settings),
         user=UserRead.model_validate(issued.session.user),
     )
 
 
 @auth_router.post("/logout", status_code=204)
-def logout(
-    session: SessionDep,
-    row: Annotated[UserSession, Depends(current_session)],
-) -> Response:
+def logout(session: SessionDep, settings: SettingsDep, row: AnySession) -> Response:
     log_out(session=session, row=row)
     response = Response(status_code=204)
-    clear_session_cookie(response)
+    clear_session_cookie(response, settings)
     return response
 
 
 @auth_router.get("/me", response_model=UserRead)
-def me(user: CurrentUser) -> UserRead:
-    return UserRead.model_validate(user)
+def me(row: AnySession) -> UserRead:
+    """Answers also while the password must be changed (see ``password_must_change``)."""
+    return UserRead.model_validate(row.user)
+
+
+@auth_router.post("/password", status_code=204, responses={422: {}})
+def change_password(data: PasswordChange, session: SessionDep, row: AnySession) -> Response:
+    """Change one's own password; every other session of the account ends."""
+    service.change_own_password(
+        session=session,
+        row=row,
+        current_password=data.current_password,
+        new_password=data.new_password,
+    )
+    return Response(status_code=204)
 
 
 users_router = APIRouter(prefix="/users", tags=["users"])
@@ -72,7 +97,30 @@ def list_users(
 
 @users_router.post("", response_model=UserRead, status_code=201)
 def create_user(data: UserCreate, session: SessionDep, admin: AdminUser) -> UserRead:
+    """A new account: its password is temporary, its clinical roles only proposed."""
     return UserRead.model_validate(service.create_user(session=session, data=data, actor=admin))
+
+
+@users_router.get("/role-proposals", response_model=list[UserRead])
+def role_proposals(session: SessionDep, _clinician: ClinicianUser) -> list[UserRead]:
+    """Accounts whose proposed clinical roles wait for a clinician's confirmation."""
+    return [UserRead.model_validate(user) for user in service.pending_proposals(session=session)]
+
+
+@users_router.post("/{user_id}/role-proposals/confirm", response_model=UserRead)
+def confirm_roles(user_id: EntityId, session: SessionDep, clinician: ClinicianUser) -> UserRead:
+    user = service.decide_proposal(
+        session=session, user_id=user_id, clinician=clinician, confirm=True
+    )
+    return UserRead.model_validate(user)
+
+
+@users_router.post("/{user_id}/role-proposals/decline", response_model=UserRead)
+def decline_roles(user_id: EntityId, session: SessionDep, clinician: ClinicianUser) -> UserRead:
+    user = service.decide_proposal(
+        session=session, user_id=user_id, clinician=clinician, confirm=False
+    )
+    return UserRead.model_validate(user)
 
 
 @users_router.get("/{user_id}", response_model=UserRead)
@@ -84,5 +132,6 @@ def get_user(user_id: EntityId, session: SessionDep, _admin: AdminUser) -> UserR
 def update_user(
     user_id: EntityId, data: UserUpdate, session: SessionDep, admin: AdminUser
 ) -> UserRead:
+    """Roles, name, activity, a password reset (temporary: changed at the next log-in)."""
     user = service.update_user(session=session, user_id=user_id, data=data, actor=admin)
     return UserRead.model_validate(user)

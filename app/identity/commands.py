@@ -25,7 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         required=True,
         choices=[role.value for role in Role],
         help="a role to grant; repeat for several (an admin sees identifying fields only "
-        "when also clinician or therapist)",
+        "when also clinician or therapist). A clinical role is granted at once only while no "
+        "clinician exists (the first accounts); after that a clinician confirms it",
     )
     parser.add_argument("--email", required=True)
     parser.add_argument("--name", required=True)
@@ -67,5 +68,9 @@ def create_user_command(args: argparse.Namespace) -> int:
     prepare_database(settings)
     with session_factory(settings.database_url)() as session:
         user = create_user(session=session, data=data, actor=None)
-    print(f"created user {user.id} <{user.email}> with roles {', '.join(sorted(user.roles))}")
+    held = ", ".join(sorted(user.roles)) or "none"
+    print(f"created user {user.id} <{user.email}> with roles {held}")
+    if user.proposed_roles:
+        waiting = ", ".join(sorted(user.proposed_roles))
+        print(f"waiting for a clinician's confirmation: {waiting} (on their account page)")
     return 0

@@ -6,20 +6,27 @@ from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, Request
-from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBearer
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from app.core.db import ModelT, get_or_404
 from app.core.deps import SessionDep, SettingsDep
 from app.core.errors import AuthenticationError, PermissionDeniedError
-from app.identity.cookies import SESSION_COOKIE
+from app.identity.cookies import SESSION_COOKIE, session_cookie
 from app.identity.models import User, UserSession
 from app.identity.roles import Role
 from app.identity.sessions import resolve_session
-from app.web.csrf import check_token, submitted_token
+from app.web.csrf import check_session_token, submitted_token
+
+__all__ = ["SESSION_COOKIE"]
 
 _bearer = HTTPBearer(auto_error=False, description="The token returned by POST /auth/login")
-_cookie = APIKeyCookie(name=SESSION_COOKIE, auto_error=False, description="Browser session")
+
+
+class PasswordChangeRequiredError(
+    PermissionDeniedError, status_code=403, code="password_change_required"
+):
+    """The password was set by an admin: nothing but changing it is allowed until then."""
 
 
 # What a plain HTML form (or a CORS "simple request") can send from another site; anything
@@ -34,26 +41,40 @@ def cross_site_forgeable(request: Request) -> bool:
     return request.method == "POST" and media_type in FORGEABLE_MEDIA_TYPES
 
 
-def current_session(
+def source_address(request: Request) -> str:
+    """The caller's address (the proxy's client, where uvicorn trusts its forwarded headers)."""
+    return request.client.host if request.client else "unknown"
+
+
+def any_session(
     request: Request,
     session: SessionDep,
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-    cookie: Annotated[str | None, Depends(_cookie)],
     csrf: Annotated[str | None, Depends(submitted_token)],
 ) -> UserSession:
-    """The caller's live session, from ``Authorization: Bearer`` or the session cookie.
+    """The caller's live session, from ``Authorization: Bearer`` or the session cookie, even
+    one whose password must be changed first (the password change and log-out use this).
 
     A cookie is sent by the browser on its own, so a request that relies on it and
     that another site could forge (see ``cross_site_forgeable``) must carry the
-    page's CSRF token. A bearer token is never sent on its own and needs none.
+    CSRF token of that very session. A bearer token is never sent on its own and needs none.
     """
-    token = bearer.credentials if bearer is not None else cookie
+    token = bearer.credentials if bearer is not None else session_cookie(request, settings)
     if not token:
         raise AuthenticationError("not logged in")
     if bearer is None and cross_site_forgeable(request):
-        check_token(request, csrf)
+        check_session_token(request, token, csrf)
     return resolve_session(session=session, token=token, settings=settings)
+
+
+async def current_session(row: Annotated[UserSession, Depends(any_session)]) -> UserSession:
+    """The caller's live session, refused while its password must be changed."""
+    if row.user.password_must_change:
+        raise PasswordChangeRequiredError(
+            "your password was set by an administrator: change it before going on"
+        )
+    return row
 
 
 async def current_user(row: Annotated[UserSession, Depends(current_session)]) -> User:

@@ -1,5 +1,6 @@
-"""A user, the set of roles it holds, and its log-in sessions: an opaque token, kept only
-as its hash, with idle and absolute expiry."""
+"""A user, the set of roles it holds and the clinical roles proposed for it, its log-in
+sessions (an opaque token, kept only as its hash, with idle and absolute expiry), and the
+failed log-in counts that throttle guessing."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from app.core.db import Base, utcnow
 from app.identity.roles import CLINICAL_ROLES, Role
 
 ROLE_VALUES = ", ".join(f"'{role.value}'" for role in Role)
+CLINICAL_ROLE_VALUES = ", ".join(f"'{role.value}'" for role in sorted(CLINICAL_ROLES))
 
 
 class UserRole(Base):
@@ -24,6 +26,22 @@ class UserRole(Base):
     role: Mapped[str] = mapped_column(String(20), primary_key=True)
 
 
+class RoleProposal(Base):
+    """A clinical role an admin proposed for a user; held only once a clinician confirms."""
+
+    __tablename__ = "role_proposal"
+    __table_args__ = (CheckConstraint(f"role IN ({CLINICAL_ROLE_VALUES})", name="role"),)
+
+    user_id: Mapped[int] = mapped_column(
+        ForeignKey("user_account.id", ondelete="CASCADE"), primary_key=True
+    )
+    role: Mapped[str] = mapped_column(String(20), primary_key=True)
+    proposed_by_id: Mapped[int | None] = mapped_column(
+        ForeignKey("user_account.id", ondelete="SET NULL")
+    )
+    proposed_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 class User(Base):
     __tablename__ = "user_account"
 
@@ -32,13 +50,19 @@ class User(Base):
     name: Mapped[str] = mapped_column(String(200))
     is_active: Mapped[bool] = mapped_column(default=True)
     password_hash: Mapped[str] = mapped_column(String(255))
-    failed_login_count: Mapped[int] = mapped_column(default=0)
-    locked_until: Mapped[datetime | None]
+    # Set when an admin chose the password (creation or reset): it must be changed first.
+    password_must_change: Mapped[bool] = mapped_column(default=False)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     last_login_at: Mapped[datetime | None]
 
     role_rows: Mapped[list[UserRole]] = relationship(
         cascade="all, delete-orphan", lazy="selectin", order_by=UserRole.role
+    )
+    proposal_rows: Mapped[list[RoleProposal]] = relationship(
+        cascade="all, delete-orphan",
+        lazy="selectin",
+        order_by=RoleProposal.role,
+        foreign_keys=[RoleProposal.user_id],
     )
 
     @property
@@ -59,6 +83,10 @@ class User(Base):
     def is_clinical(self) -> bool:
         return bool(self.roles & CLINICAL_ROLES)
 
+    @property
+    def proposed_roles(self) -> frozenset[Role]:
+        return frozenset(Role(row.role) for row in self.proposal_rows)
+
 
 class UserSession(Base):
     __tablename__ = "user_session"
@@ -74,3 +102,15 @@ class UserSession(Base):
     revoked_at: Mapped[datetime | None]
 
     user: Mapped[User] = relationship(lazy="joined")
+
+
+class LoginThrottle(Base):
+    """Failed log-ins counted under one key (an address, or an address and an e-mail), as its
+    keyed hash: what was typed is never kept. The embedded mode's store; production uses Redis."""
+
+    __tablename__ = "login_throttle"
+
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    failures: Mapped[int]
+    last_failure_at: Mapped[datetime]
+    blocked_until: Mapped[datetime]

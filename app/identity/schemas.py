@@ -10,9 +10,8 @@ from pydantic import AfterValidator, BaseModel, Field, StringConstraints
 
 from app.core.schemas import ReadSchema, Text
 from app.core.security import MIN_PASSWORD_LENGTH
+from app.identity.password_policy import MAX_PASSWORD_LENGTH
 from app.identity.roles import Role
-
-MAX_PASSWORD_LENGTH = 1024
 
 
 def _distinct_roles(roles: list[Role]) -> list[Role]:
@@ -46,7 +45,15 @@ class UserRead(ReadSchema):
     email: str
     name: str
     roles: Annotated[list[Role], AfterValidator(_distinct_roles)]
+    proposed_roles: Annotated[
+        list[Role],
+        AfterValidator(_distinct_roles),
+        Field(description="Clinical roles an admin proposed; held once a clinician confirms"),
+    ]
     is_active: bool
+    password_must_change: bool = Field(
+        description="The password was set by an admin; it must be changed before anything else"
+    )
     created_at: datetime
     last_login_at: datetime | None
 
@@ -54,6 +61,11 @@ class UserRead(ReadSchema):
 class LoginRequest(BaseModel):
     email: Annotated[str, Text(254)]
     password: Annotated[str, Field(min_length=1, max_length=MAX_PASSWORD_LENGTH)]
+
+
+class PasswordChange(BaseModel):
+    current_password: Annotated[str, Field(min_length=1, max_length=MAX_PASSWORD_LENGTH)]
+    new_password: Password
 
 
 class LoginResponse(BaseModel):

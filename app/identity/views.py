@@ -1,10 +1,12 @@
-"""Pages of identity: log-in and log-out (the browser's side of ``/auth``), and the admins'
-user list, new-user form and edit page."""
+"""Pages of identity: log-in and log-out (the browser's side of ``/auth``), one's own account
+(password change, and for clinicians the clinical roles waiting for confirmation), and the
+admins' user list, new-user form and edit page."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Annotated, Any
+from urllib.parse import quote
 
 from fastapi import APIRouter, Depends, Form, Query, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
@@ -21,12 +23,13 @@ from app.core.schemas import EntityId
 from app.core.security import MIN_PASSWORD_LENGTH
 from app.identity import service
 from app.identity.cookies import clear_session_cookie, set_session_cookie
-from app.identity.deps import AdminUser, current_session
+from app.identity.deps import AdminUser, ClinicianUser, any_session, source_address
 from app.identity.login import log_in, log_out
 from app.identity.models import User, UserSession
+from app.identity.password_policy import WeakPasswordError
 from app.identity.roles import Role
 from app.identity.schemas import MAX_PASSWORD_LENGTH, UserCreate, UserUpdate
-from app.web.csrf import require_csrf, rotate_nonce
+from app.web.csrf import login_csrf_token, require_login_csrf
 from app.web.forms import ANY_TYPE, FORM_LEVEL, field_errors
 from app.web.templates import render
 
@@ -47,12 +50,19 @@ def home() -> RedirectResponse:
     return RedirectResponse(HOME, status_code=303)
 
 
+def login_page(request: Request, **context: Any) -> HTMLResponse:
+    # The log-in form's token is bound to the pre-session nonce, even under a stale session.
+    return render(
+        request, "auth/login.html", user=None, csrf_token=login_csrf_token(request), **context
+    )
+
+
 @router.get("/login", response_class=HTMLResponse)
 def login_form(request: Request, next: str | None = None) -> HTMLResponse:
-    return render(request, "auth/login.html", user=None, next=safe_next(next), email="")
+    return login_page(request, next=safe_next(next), email="")
 
 
-@router.post("/login", dependencies=[Depends(require_csrf)])
+@router.post("/login", dependencies=[Depends(require_login_csrf)])
 def login(
     request: Request,
     session: SessionDep,
@@ -62,31 +72,128 @@ def login(
     next: Annotated[str | None, Form(max_length=2000)] = None,
 ) -> Response:
     try:
-        issued = log_in(session=session, email=email, password=password, settings=settings)
+        issued = log_in(
+            session=session,
+            email=email,
+            password=password,
+            address=source_address(request),
+            settings=settings,
+        )
     except (AuthenticationError, TooManyAttemptsError) as refused:
-        return render(
+        return login_page(
             request,
-            "auth/login.html",
-            user=None,
             status_code=refused.status_code,
             next=safe_next(next),
             email=email,
             error=refused.message,
         )
-    response = RedirectResponse(safe_next(next), status_code=303)
+    target = safe_next(next)
+    if issued.session.user.password_must_change:
+        target = f"{ACCOUNT}?next={quote(target, safe='')}"
+    response = RedirectResponse(target, status_code=303)
     set_session_cookie(response, issued.token, settings)
-    rotate_nonce(request)  # a CSRF nonce planted before the log-in does not outlive it
     return response
+
+
+AnySession = Annotated[UserSession, Depends(any_session)]
 
 
 @router.post("/logout")
-def logout(
-    session: SessionDep, row: Annotated[UserSession, Depends(current_session)]
-) -> RedirectResponse:
+def logout(session: SessionDep, settings: SettingsDep, row: AnySession) -> RedirectResponse:
     log_out(session=session, row=row)
     response = RedirectResponse("/login", status_code=303)
-    clear_session_cookie(response)
+    clear_session_cookie(response, settings)
     return response
+
+
+ACCOUNT = "/account"
+ACCOUNT_DONE = {
+    "password": "Your password was changed; your other sessions have ended.",
+    "confirmed": "The roles were confirmed.",
+    "declined": "The proposal was declined.",
+}
+
+
+def account_page(
+    request: Request, session: SessionDep, row: UserSession, **context: Any
+) -> HTMLResponse:
+    user = row.user
+    proposals = service.pending_proposals(session=session) if user.has_role(Role.CLINICIAN) else []
+    context.setdefault("errors", {})
+    return render(
+        request,
+        "auth/account.html",
+        user=user,
+        account=user,
+        nav="account",
+        proposals=proposals,
+        min_password=MIN_PASSWORD_LENGTH,
+        **context,
+    )
+
+
+@router.get(ACCOUNT, response_class=HTMLResponse)
+def account(
+    request: Request,
+    session: SessionDep,
+    row: AnySession,
+    next: Annotated[str | None, Query(max_length=2000)] = None,
+    done: Annotated[str | None, Query(max_length=20)] = None,
+) -> HTMLResponse:
+    flashes = [{"kind": "success", "text": ACCOUNT_DONE[done]}] if done in ACCOUNT_DONE else []
+    shown_next = safe_next(next) if next else ""
+    return account_page(request, session, row, next=shown_next, flashes=flashes)
+
+
+@router.post(f"{ACCOUNT}/password", response_class=HTMLResponse)
+def change_password(
+    request: Request,
+    session: SessionDep,
+    row: AnySession,
+    current_password: Annotated[str, Form(max_length=MAX_PASSWORD_LENGTH + 1)] = "",
+    new_password: Annotated[str, Form(max_length=MAX_PASSWORD_LENGTH + 1)] = "",
+    new_password_repeat: Annotated[str, Form(max_length=MAX_PASSWORD_LENGTH + 1)] = "",
+    next: Annotated[str | None, Form(max_length=2000)] = None,
+) -> Response:
+    errors: dict[str, str] = {}
+    if new_password != new_password_repeat:
+        errors["new_password_repeat"] = "The two passwords differ."
+    if not errors:
+        try:
+            service.change_own_password(
+                session=session,
+                row=row,
+                current_password=current_password,
+                new_password=new_password,
+            )
+        except service.WrongCurrentPasswordError:
+            session.rollback()
+            errors["current_password"] = "This is not your current password."
+        except WeakPasswordError as weak:
+            session.rollback()
+            errors["new_password"] = weak.message
+        except UnprocessableError as refused:
+            session.rollback()
+            errors["new_password"] = refused.message[:1].upper() + refused.message[1:] + "."
+        else:
+            # Back to the page a temporary password had held up, or to this page.
+            target = safe_next(next) if next else f"{ACCOUNT}?done=password"
+            return RedirectResponse(target, status_code=303)
+    shown_next = safe_next(next) if next else ""
+    return account_page(request, session, row, status_code=422, errors=errors, next=shown_next)
+
+
+@router.post(f"{ACCOUNT}/role-proposals/{{user_id}}", response_class=HTMLResponse)
+def decide_proposal(
+    user_id: EntityId,
+    session: SessionDep,
+    clinician: ClinicianUser,
+    decision: Annotated[str, Form(pattern="^(confirm|decline)$")],
+) -> Response:
+    confirm = decision == "confirm"
+    service.decide_proposal(session=session, user_id=user_id, clinician=clinician, confirm=confirm)
+    done = "confirmed" if confirm else "declined"
+    return RedirectResponse(f"{ACCOUNT}?done={done}", status_code=303)
 
 
 PAGE_SIZE = 50
@@ -98,11 +205,13 @@ ROLE_CHOICES = (
 
 # Fixed notices after a successful change: the redirect carries a key, never user text.
 DONE = {
-    "created": "The user was created. They can log in now.",
-    "saved": "The changes were saved.",
+    "created": "The user was created. They must change the initial password at their first "
+    "log-in; a clinical role is theirs once a clinician confirms it.",
+    "saved": "The changes were saved; a new clinical role waits for a clinician's confirmation.",
     "deactivated": "The account was deactivated; its sessions have ended.",
     "reactivated": "The account was reactivated.",
-    "password": "The password was reset; every session of this user has ended.",
+    "password": "The password was reset; every session of this user has ended, and they must "
+    "change the new one at their next log-in.",
 }
 
 # Messages for people, per field and pydantic error type (pydantic's own name the regex).
@@ -212,6 +321,9 @@ def create_user(
             created = service.create_user(session=session, data=data, actor=admin)
         except ConflictError:
             errors = {"email": "A user with this e-mail address already exists."}
+        except WeakPasswordError as weak:
+            session.rollback()
+            errors = {"password": weak.message}
         else:
             return RedirectResponse(f"/admin/users/{created.id}?done=created", status_code=303)
     return render(
@@ -261,6 +373,9 @@ def apply_update(
     if not errors:
         try:
             service.update_user(session=session, user_id=user_id, data=data, actor=admin)
+        except WeakPasswordError as weak:
+            session.rollback()
+            errors = {"password": weak.message}
         except UnprocessableError as refused:
             session.rollback()
             errors = {FORM_LEVEL: refused.message[:1].upper() + refused.message[1:] + "."}

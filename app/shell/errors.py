@@ -12,7 +12,7 @@ from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
 from app.core.config import Settings
 from app.core.db import session_factory
-from app.identity.cookies import SESSION_COOKIE
+from app.identity.cookies import session_cookie
 from app.identity.roles import Role
 from app.identity.sessions import resolve_session
 from app.web.templates import render
@@ -50,10 +50,10 @@ class SignedInUser:
 
 def signed_in_user(request: Request) -> SignedInUser | None:
     """The user behind the session cookie, or None: an error page must render regardless."""
-    token = request.cookies.get(SESSION_COOKIE)
+    settings: Settings = request.app.state.settings
+    token = session_cookie(request, settings)
     if not token:
         return None
-    settings: Settings = request.app.state.settings
     try:
         with session_factory(settings.database_url)() as session:
             user = resolve_session(session=session, token=token, settings=settings).user
@@ -71,10 +71,19 @@ def login_redirect(request: Request) -> RedirectResponse:
     return RedirectResponse(f"/login?next={quote(target, safe='')}", status_code=303)
 
 
-def error_page(request: Request, status_code: int, message: str) -> Response:
-    """The error page; a lapsed or missing log-in on a page goes to the log-in form instead."""
+# The code of app.identity.deps.PasswordChangeRequiredError: a temporary password.
+PASSWORD_CHANGE_REQUIRED = "password_change_required"
+ACCOUNT_PAGE = "/account"
+
+
+def error_page(request: Request, status_code: int, message: str, code: str = "") -> Response:
+    """The error page; a lapsed or missing log-in on a page goes to the log-in form instead,
+    and a temporary password to the account page, to be changed."""
     if status_code == 401 and request.method == "GET":
         return login_redirect(request)
+    if code == PASSWORD_CHANGE_REQUIRED and request.method == "GET":
+        target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+        return RedirectResponse(f"{ACCOUNT_PAGE}?next={quote(target, safe='')}", status_code=303)
     title = TITLES.get(status_code, TITLES[400] if status_code < 500 else TITLES[500])
     try:
         return render(

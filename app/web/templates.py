@@ -60,11 +60,14 @@ def render(
     status_code: int = 200,
     **context: Any,
 ) -> HTMLResponse:
-    """A page, with the signed-in user, the CSRF token and the app version in its context."""
+    """A page, with the signed-in user, the CSRF token and the app version in its context.
+
+    The log-in form passes its own (pre-session) ``csrf_token``."""
+    if "csrf_token" not in context:
+        context["csrf_token"] = csrf_token(request)
     context.update(
         user=user,
         csrf_field=CSRF_FIELD,
-        csrf_token=csrf_token(request),
         embedded=request.app.state.settings.is_embedded,
     )
     return templates.TemplateResponse(request, template, context, status_code=status_code)

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import itertools
 import uuid
 from dataclasses import dataclass
 
 from fastapi.testclient import TestClient
+from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from app.core.db import session_factory
-from app.identity.models import User
+from app.identity.models import User, UserRole
 from app.identity.roles import Role
 from app.identity.schemas import UserCreate
-from app.identity.service import create_user
+from app.identity.service import create_user, decide_proposal
 
-TEST_PASSWORD = "correct horse battery staple"
+TEST_PASSWORD = "tidal quince harbour lamp"
 
 # The role combinations the matrix and the per-role tests run as.
 ROLE_SETS: dict[str, tuple[Role, ...]] = {
@@ -37,17 +40,44 @@ class Account:
         return {"Authorization": f"Bearer {self.token}"}
 
 
+_client_numbers = itertools.count(1)
+
+
+def next_client_address() -> str:
+    """An address of its own for a test client: failed log-ins are throttled per address."""
+    number = next(_client_numbers)
+    return f"10.{number >> 16 & 255}.{number >> 8 & 255}.{number & 255}"
+
+
 def unique_email(label: str) -> str:
     return f"{label}-{uuid.uuid4().hex[:10]}@clinic.test"
 
 
+def first_clinician(session: Session, other_than: int) -> User:
+    query = (
+        select(User)
+        .join(UserRole, UserRole.user_id == User.id)
+        .where(UserRole.role == Role.CLINICIAN.value, User.id != other_than)
+        .where(User.is_active.is_(True))
+        .order_by(User.id)
+    )
+    return session.scalars(query).first()
+
+
 def add_user(database_url: str, roles: tuple[Role, ...], *, label: str = "user") -> User:
-    """Create a user directly through the service, as ``chamberlab create-user`` does."""
+    """Create a user as ``chamberlab create-user`` does; where it only proposed a clinical
+    role (a clinician exists already), the first clinician confirms it, as on their page."""
     data = UserCreate(
         email=unique_email(label), name=f"Test {label}", roles=list(roles), password=TEST_PASSWORD
     )
     with session_factory(database_url)() as session:
-        return create_user(session=session, data=data, actor=None)
+        user = create_user(session=session, data=data, actor=None)
+        if user.proposed_roles:
+            confirmer = first_clinician(session, other_than=user.id)
+            user = decide_proposal(
+                session=session, user_id=user.id, clinician=confirmer, confirm=True
+            )
+        return user
 
 
 def log_in(client: TestClient, email: str, password: str = TEST_PASSWORD) -> str:

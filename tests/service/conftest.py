@@ -19,7 +19,14 @@ from app.core.db import dispose_engines
 from app.core.migrate import upgrade_database
 from app.identity.roles import Role
 from app.main import create_app
-from tests.service.accounts import ROLE_SETS, TEST_PASSWORD, Account, add_user, log_in
+from tests.service.accounts import (
+    ROLE_SETS,
+    TEST_PASSWORD,
+    Account,
+    add_user,
+    log_in,
+    next_client_address,
+)
 from tests.service.clinic import Clinic, recording_csv, stop_dispatcher
 from tests.service.records import new_patient, new_visit
 from tests.support.services import (
@@ -75,7 +82,11 @@ def make_client(make_settings: Callable[..., Settings]) -> Iterator[Callable[...
     clients: list[TestClient] = []
 
     def make(database_url: str, *, headers: dict[str, str] | None = None, **overrides: object):
-        client = TestClient(create_app(make_settings(database_url, **overrides)), headers=headers)
+        # Each client calls from an address of its own, as another browser would: failed
+        # log-ins are throttled per address, and one test's must not hold up another's.
+        address = next_client_address()
+        app = create_app(make_settings(database_url, **overrides))
+        client = TestClient(app, headers=headers, client=(address, 50000))
         clients.append(client)
         return client
 

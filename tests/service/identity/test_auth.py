@@ -1,4 +1,4 @@
-"""Log-in, session tokens, expiry, log-out and the lock-out after repeated failures."""
+"""Log-in, session tokens, expiry and log-out (throttling: test_login_throttle.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from app.core.config import EMBEDDED_SECRET_KEY
 from app.core.db import session_factory, utcnow
 from app.core.security import token_digest
 from app.identity.deps import SESSION_COOKIE
-from app.identity.models import User, UserSession
+from app.identity.models import UserSession
 from app.identity.roles import Role
 from tests.service.accounts import TEST_PASSWORD, add_user
 
@@ -113,25 +113,6 @@ def test_wrong_password_and_unknown_email_are_refused_alike_and_audited(
             )
         ).all()
     assert any(f"nobody-{user.email}" in (detail or "") for detail in anonymous)
-
-
-def test_five_failures_lock_the_account_even_for_the_right_password(
-    postgres_url: str, make_client: Callable[..., TestClient]
-) -> None:
-    user = add_user(postgres_url, (Role.CLINICIAN,))
-    client = make_client(postgres_url)
-    statuses = [login(client, user.email, f"guess {n}").status_code for n in range(5)]
-    assert statuses == [401] * 5
-    locked = login(client, user.email)
-    assert locked.status_code == 429
-    assert "try again" in locked.json()["detail"]
-    # Once the lock has run out, the right password works again.
-    with session_factory(postgres_url)() as session:
-        session.execute(
-            update(User).where(User.id == user.id).values(locked_until=utcnow() - timedelta(1))
-        )
-        session.commit()
-    assert login(client, user.email).status_code == 200
 
 
 def test_logout_revokes_the_session(

@@ -14,6 +14,7 @@ import pytest
 from app.cli import main
 from app.core.config import get_settings
 from app.core.db import session_factory
+from app.core.errors import DomainError
 from app.core.security import verify_password
 from app.identity import commands
 from app.identity.service import find_user_by_email
@@ -34,9 +35,19 @@ def database(postgres_url: str, monkeypatch: pytest.MonkeyPatch) -> Iterator[str
     get_settings.cache_clear()
 
 
+@pytest.fixture
+def fresh_database(sqlite_url: str, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    """A new installation's database: no user yet."""
+    monkeypatch.setenv("CHAMBERLAB_DATABASE_URL", sqlite_url)
+    get_settings.cache_clear()
+    yield sqlite_url
+    get_settings.cache_clear()
+
+
 def test_creates_an_admin_with_a_password_from_stdin(
-    database: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    fresh_database: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    database = fresh_database
     monkeypatch.setattr("sys.stdin", io.StringIO("first admin password\n"))
     argv = [
         "create-user",
@@ -55,8 +66,26 @@ def test_creates_an_admin_with_a_password_from_stdin(
     with session_factory(database)() as session:
         user = find_user_by_email(session=session, email="head@clinic.example")
         assert user is not None
-        assert {r.value for r in user.roles} == {"admin", "clinician"}
+        assert {r.value for r in user.roles} == {"admin", "clinician"}  # the bootstrap
         assert verify_password("first admin password", user.password_hash)
+        assert not user.password_must_change  # chosen by its owner, not by an admin
+
+
+def test_once_a_clinician_exists_a_clinical_role_from_the_command_line_is_only_proposed(
+    fresh_database: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for email in ("ana@clinic.example", "ben@clinic.example"):
+        monkeypatch.setattr("sys.stdin", io.StringIO("first admin password\n"))
+        argv = ["create-user", "--role", "clinician", "--email", email, "--name", "C"]
+        assert run([*argv, "--password-stdin"]) == 0
+    assert "waiting for a clinician's confirmation: clinician" in capsys.readouterr().out
+    with session_factory(fresh_database)() as session:
+        first = find_user_by_email(session=session, email="ana@clinic.example")
+        second = find_user_by_email(session=session, email="ben@clinic.example")
+        assert first is not None and second is not None
+        assert {r.value for r in first.roles} == {"clinician"}
+        assert not second.roles
+        assert {r.value for r in second.proposed_roles} == {"clinician"}
 
 
 def test_the_prompt_asks_twice_and_refuses_a_mismatch(
@@ -70,7 +99,8 @@ def test_the_prompt_asks_twice_and_refuses_a_mismatch(
 
 
 @pytest.mark.parametrize(
-    ("password", "message"), [("short", "at least 10 characters"), ("x" * 2000, "at most")]
+    ("password", "message"),
+    [("short", "at least 12 characters"), ("password1234", "too common"), ("x" * 2000, "at most")],
 )
 def test_a_weak_password_is_refused(
     password: str, message: str, database: str, monkeypatch: pytest.MonkeyPatch
@@ -86,7 +116,7 @@ def test_a_weak_password_is_refused(
         "W",
         "--password-stdin",
     ]
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises((ValueError, DomainError), match=message):
         run(argv)
 
 

@@ -165,18 +165,32 @@ def test_an_absent_user_is_the_404_page(site: Site) -> None:
 # --- users ----------------------------------------------------------------------------------
 
 
-def test_a_user_made_through_the_form_logs_in_with_the_chosen_roles(site: Site) -> None:
+def test_a_user_made_through_the_form_holds_clinical_roles_once_a_clinician_confirms(
+    site: Site,
+) -> None:
     email = f"made-{uuid.uuid4().hex[:8]}@clinic.test"
     user_id = create_through_form(
-        site, email=email.upper(), roles=["clinician", "therapist"], name="Dr Made"
+        site, email=email.upper(), roles=["clinician", "therapist", "admin"], name="Dr Made"
     )
-    page = site.clients["admin"].get(f"/admin/users/{user_id}?done=created")
-    assert "The user was created" in page.text
+    page = site.clients["admin"].get(f"/admin/users/{user_id}?done=created").text
+    assert "The user was created" in page and "must change the initial password" in page
+    assert "waiting for a clinician's confirmation: clinician, therapist" in html.unescape(page)
     assert site.can_log_in(email, TEST_PASSWORD)
     made = site.user(user_id)
-    assert made.email == email and made.roles == {Role.CLINICIAN, Role.THERAPIST}
+    assert made.email == email and made.roles == {Role.ADMIN}
+    assert made.proposed_roles == {Role.CLINICIAN, Role.THERAPIST}
+    assert made.password_must_change
     listing = site.clients["admin"].get("/admin/users").text
     assert "Dr Made" in listing and email in listing
+    clinician = site.clients["clinician"]
+    account = clinician.get("/account").text
+    assert "Dr Made" in account and "Clinical roles to confirm" in account
+    confirmed = post_form(
+        clinician, "/account", f"/account/role-proposals/{user_id}", {"decision": "confirm"}
+    )
+    assert confirmed.status_code == 303
+    assert site.user(user_id).roles == {Role.ADMIN, Role.CLINICIAN, Role.THERAPIST}
+    assert "Dr Made" not in clinician.get("/account").text
 
 
 def test_the_new_user_form_names_each_problem_and_keeps_the_values(site: Site) -> None:
@@ -187,7 +201,7 @@ def test_the_new_user_form_names_each_problem_and_keeps_the_values(site: Site) -
     response = post_form(admin, "/admin/users/new", "/admin/users/new", bad)
     assert response.status_code == 422
     assert "Enter an e-mail address" in form_error(response.text, "email")
-    assert "At least 10 characters" in form_error(response.text, "password")
+    assert "At least 12 characters" in form_error(response.text, "password")
     assert form_error(response.text, "password_repeat") == "The two passwords differ."
     assert form_error(response.text, "roles") == "Choose at least one role."
     assert 'value="Kept Name"' in response.text and 'value="not-an-address"' in response.text
@@ -226,11 +240,13 @@ def test_roles_and_name_change_through_the_edit_form(site: Site) -> None:
     response = post_form(site.clients["admin"], edit, edit, form)
     assert response.status_code == 303
     changed = site.user(user.id)
-    assert changed.roles == {Role.CLINICIAN, Role.ADMIN} and changed.name == "Promoted Person"
+    # The admin role at once, the clinical one proposed; the dropped therapist role goes.
+    assert changed.roles == {Role.ADMIN} and changed.name == "Promoted Person"
+    assert changed.proposed_roles == {Role.CLINICIAN}
     response = post_form(site.clients["admin"], edit, edit, {"name": "Promoted Person"})
     assert response.status_code == 422
     assert form_error(response.text, "roles") == "Choose at least one role."
-    assert site.user(user.id).roles == {Role.CLINICIAN, Role.ADMIN}
+    assert site.user(user.id).roles == {Role.ADMIN}
 
 
 def test_a_password_reset_ends_every_session_and_sets_the_new_password(site: Site) -> None:
@@ -239,15 +255,20 @@ def test_a_password_reset_ends_every_session_and_sets_the_new_password(site: Sit
     edit = f"/admin/users/{user.id}"
     short = post_form(site.clients["admin"], edit, f"{edit}/password", {"password": "short"})
     assert short.status_code == 422
-    assert "At least 10 characters" in form_error(short.text, "password")
+    assert "At least 12 characters" in form_error(short.text, "password")
+    common = {"password": "password123456", "password_repeat": "password123456"}
+    weak = post_form(site.clients["admin"], edit, f"{edit}/password", common)
+    assert "too common or too easy to guess" in form_error(weak.text, "password")
     form = {"password": NEW_PASSWORD, "password_repeat": NEW_PASSWORD}
     response = post_form(site.clients["admin"], edit, f"{edit}/password", form)
     assert response.status_code == 303
     assert all(client.get("/api/v1/auth/me").status_code == 401 for client in sessions)
     assert not site.can_log_in(user.email, TEST_PASSWORD)
     assert site.can_log_in(user.email, NEW_PASSWORD)
+    assert site.user(user.id).password_must_change
     notice = site.clients["admin"].get(response.headers["location"]).text
     assert "every session of this user has ended" in notice
+    assert "must change the new one at their next log-in" in notice
 
 
 def test_an_admin_cannot_lock_themselves_out_but_may_rename_themselves(site: Site) -> None:

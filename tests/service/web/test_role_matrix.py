@@ -14,7 +14,7 @@ from fastapi.routing import APIRoute, RouteContext, iter_route_contexts
 from fastapi.testclient import TestClient
 
 from app.core.config import Settings
-from app.identity.deps import current_session
+from app.identity.deps import any_session, current_session
 from app.identity.roles import Role
 from app.main import API_PREFIX, create_app
 from tests.service.accounts import ROLE_SETS, Account, log_in
@@ -32,6 +32,10 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("POST", "/auth/login"): PUBLIC,
     ("POST", "/auth/logout"): ANYONE,
     ("GET", "/auth/me"): ANYONE,
+    ("POST", "/auth/password"): ANYONE,
+    ("GET", "/users/role-proposals"): CLINICIAN,
+    ("POST", "/users/{user_id}/role-proposals/confirm"): CLINICIAN,
+    ("POST", "/users/{user_id}/role-proposals/decline"): CLINICIAN,
     ("GET", "/users"): ADMIN,
     ("POST", "/users"): ADMIN,
     ("GET", "/users/{user_id}"): ADMIN,
@@ -61,6 +65,12 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("GET", "/patients/{patient_id}/trend"): CLINICAL,
     ("GET", "/exports/cohort.csv"): ADMIN,
     ("GET", "/exports/data-dictionary.csv"): ADMIN,
+}
+
+BEFORE_PASSWORD_CHANGE = {
+    ("POST", "/auth/logout"),
+    ("GET", "/auth/me"),
+    ("POST", "/auth/password"),
 }
 
 ABSENT_ID = 2_147_483_000  # a valid id that no row has: a granted caller gets 404, not 403
@@ -99,8 +109,11 @@ def test_every_non_public_route_resolves_the_session() -> None:
     for route in api_routes():
         path = route.path.removeprefix(API_PREFIX)
         for method in route.methods - {"HEAD"}:
-            if ACCESS[(method, path)] is not PUBLIC:
-                assert current_session in calls(route.original_route.dependant), f"{method} {path}"
+            if ACCESS[(method, path)] is PUBLIC:
+                continue
+            # What a temporary password still allows: its change, and who am I, and log-out.
+            check = any_session if (method, path) in BEFORE_PASSWORD_CHANGE else current_session
+            assert check in calls(route.original_route.dependant), f"{method} {path}"
 
 
 def fill_path(path: str, ids: dict[str, int]) -> str:

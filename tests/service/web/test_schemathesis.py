@@ -17,7 +17,7 @@ from app.core.db import get_engine
 from app.core.migrate import upgrade_database
 from app.identity.roles import Role
 from app.main import API_PREFIX, create_app
-from tests.service.accounts import ROLE_SETS, add_user, log_in
+from tests.service.accounts import ROLE_SETS, add_user, log_in, next_client_address
 from tests.support.services import (
     create_scratch_database,
     drop_scratch_database,
@@ -105,7 +105,9 @@ def test_no_server_errors(
     if role is not None:
         # A fresh account: earlier generated calls may have logged out or deactivated others.
         user = add_user(fuzz_url, ROLE_SETS[role], label=f"fuzz-{role}")
-        headers = {"Authorization": f"Bearer {log_in(TestClient(fuzz_app), user.email)}"}
+        # From an address of its own: the fuzzed log-ins' failures are throttled per address.
+        caller = TestClient(fuzz_app, client=(next_client_address(), 50000))
+        headers = {"Authorization": f"Bearer {log_in(caller, user.email)}"}
     operation = schema.find_operation_by_label(label)
     assert operation is not None, label
 

@@ -92,21 +92,19 @@ def test_login_form_without_or_with_a_forged_token_is_refused(
     assert "chamberlab_session" not in client.cookies
 
 
-def test_login_starts_a_new_session_and_rotates_the_csrf_nonce(
+def test_login_starts_a_new_session_and_the_log_in_forms_token_is_no_sessions(
     sqlite_url: str, make_client: Callable[..., TestClient]
 ) -> None:
     user = add_user(sqlite_url, (Role.THERAPIST,))
     client = make_client(sqlite_url)
     before = form_token(client)
-    nonce_before = client.cookies.get("chamberlab_csrf")
     answer = page_login(
         client, user.email, next="/patients", cookies={"chamberlab_session": "planted"}
     )
     assert answer.status_code == 303
     assert answer.headers["location"] == "/patients"
     assert answer.cookies.get("chamberlab_session") not in (None, "planted")
-    assert answer.cookies.get("chamberlab_csrf") not in (None, nonce_before)
-    # The token of the page seen before logging in no longer validates a form.
+    # The token of the log-in form (bound to the pre-session nonce) validates no other form.
     stale = client.post("/logout", data={"csrf_token": before}, follow_redirects=False)
     assert stale.status_code == 403
 
@@ -212,25 +210,33 @@ def test_every_page_form_refuses_a_post_without_the_csrf_token(
             assert "did not come from chamberlab" in answer.text, context.path
 
 
-@pytest.mark.parametrize(("env", "secure"), [("embedded", False), ("development", True)])
-def test_cookies_are_httponly_lax_and_secure_outside_the_embedded_mode(
-    env: str, secure: bool, sqlite_url: str, make_client: Callable[..., TestClient]
+@pytest.mark.parametrize(
+    ("env", "prefix"), [("embedded", ""), ("development", "__Host-"), ("production", "__Host-")]
+)
+def test_cookies_are_httponly_lax_and_host_prefixed_outside_the_embedded_mode(
+    env: str, prefix: str, sqlite_url: str, make_client: Callable[..., TestClient]
 ) -> None:
     user = add_user(sqlite_url, (Role.CLINICIAN,))
-    client = make_client(sqlite_url, env=env)
+    overrides = {"secret_key": "a production secret of enough length " * 2}
+    client = make_client(sqlite_url, env=env, **(overrides if env == "production" else {}))
     client.base_url = client.base_url.copy_with(scheme="https")  # Secure cookies come back
-    answer = page_login(client, user.email)
+    token = form_token(client)
+    pre_session = client.cookies.get(f"{prefix}chamberlab_csrf")
+    assert pre_session, "the log-in form sets its pre-session cookie"
+    data = {"email": user.email, "password": TEST_PASSWORD, "csrf_token": token}
+    answer = client.post("/login", data=data, follow_redirects=False)
     assert answer.status_code == 303
     cookies = {
         header.split("=", 1)[0]: header.lower() for header in answer.headers.get_list("set-cookie")
     }
-    session = cookies["chamberlab_session"]
-    assert "httponly" in session and "samesite=lax" in session
-    assert ("; secure" in session) is secure
-    assert (
-        "httponly" in cookies["chamberlab_csrf"] and "samesite=strict" in cookies["chamberlab_csrf"]
-    )
-    assert ("; secure" in cookies["chamberlab_csrf"]) is secure
+    session = cookies[f"{prefix}chamberlab_session"]
+    assert "httponly" in session and "samesite=lax" in session and "path=/" in session
+    assert "domain=" not in session
+    assert ("; secure" in session) is bool(prefix)
+    # A __Host- cookie is refused by browsers unless Secure, Path=/ and without Domain.
+    assert set(client.cookies.keys()) == {f"{prefix}chamberlab_session", f"{prefix}chamberlab_csrf"}
+    page = client.get("/patients")
+    assert page.status_code == 200, "the prefixed cookie is the one the server reads"
 
 
 def test_no_free_database_connection_is_answered_try_again(
