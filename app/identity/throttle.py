@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import logging
 import math
 from dataclasses import dataclass
 from datetime import datetime, timedelta
@@ -35,6 +36,8 @@ from app.core.db import utcnow
 from app.identity.models import LoginThrottle
 
 FORGET_AFTER = timedelta(hours=1)
+
+logger = logging.getLogger("chamberlab.login")
 REDIS_PREFIX = "chamberlab:login-throttle:"
 
 
@@ -137,21 +140,44 @@ def _redis(url: str) -> redis.Redis:
 
 class RedisStore:
     """The counts in Redis: ``…:n:<key>`` counts failures, ``…:block:<key>`` lives as long as
-    the block (both expire by themselves)."""
+    the block (both expire by themselves). While Redis cannot be reached the database
+    counts instead (``fallback``): log-ins go on, and stay throttled."""
 
-    def __init__(self, url: str, cap_s: int) -> None:
+    def __init__(self, url: str, cap_s: int, fallback: ThrottleStore) -> None:
         self.client = _redis(url)
         self.prefix = REDIS_PREFIX
         self.cap_s = cap_s
+        self.fallback = fallback
 
     def wait_s(self, keys: tuple[ThrottleKey, ...]) -> float:
+        try:
+            return max(self._wait_s(keys), self.fallback.wait_s(keys))
+        except redis.RedisError as error:
+            logger.warning("login throttle: Redis unavailable (%s); using the database", error)
+            return self.fallback.wait_s(keys)
+
+    def failed(self, keys: tuple[ThrottleKey, ...]) -> None:
+        try:
+            self._failed(keys)
+        except redis.RedisError as error:
+            logger.warning("login throttle: Redis unavailable (%s); using the database", error)
+            self.fallback.failed(keys)
+
+    def forget(self, key: ThrottleKey) -> None:
+        try:
+            self.client.delete(f"{self.prefix}n:{key.digest}", f"{self.prefix}block:{key.digest}")
+        except redis.RedisError as error:
+            logger.warning("login throttle: Redis unavailable (%s)", error)
+        self.fallback.forget(key)
+
+    def _wait_s(self, keys: tuple[ThrottleKey, ...]) -> float:
         pipe = self.client.pipeline(transaction=False)
         for key in keys:
             pipe.pttl(f"{self.prefix}block:{key.digest}")
         remaining = [int(ms) for ms in pipe.execute()]
         return max((ms / 1000 for ms in remaining if ms > 0), default=0.0)
 
-    def failed(self, keys: tuple[ThrottleKey, ...]) -> None:
+    def _failed(self, keys: tuple[ThrottleKey, ...]) -> None:
         forget_s = int(FORGET_AFTER.total_seconds())
         for key in keys:
             count_key = f"{self.prefix}n:{key.digest}"
@@ -164,11 +190,9 @@ class RedisStore:
                 block_key = f"{self.prefix}block:{key.digest}"
                 self.client.set(block_key, 1, px=math.ceil(wait * 1000))
 
-    def forget(self, key: ThrottleKey) -> None:
-        self.client.delete(f"{self.prefix}n:{key.digest}", f"{self.prefix}block:{key.digest}")
-
 
 def throttle_store(session: Session, settings: Settings) -> ThrottleStore:
+    database = DatabaseStore(session, settings.login_backoff_max_s)
     if settings.redis_url is not None:
-        return RedisStore(settings.redis_url, settings.login_backoff_max_s)
-    return DatabaseStore(session, settings.login_backoff_max_s)
+        return RedisStore(settings.redis_url, settings.login_backoff_max_s, fallback=database)
+    return database

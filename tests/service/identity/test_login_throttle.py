@@ -227,3 +227,17 @@ def test_what_was_typed_as_an_email_is_never_kept_beyond_a_capped_address(
         ).all()
     assert all(TEST_PASSWORD not in (detail or "") for detail in details)
     assert all(len(detail or "") <= 100 for detail in details)
+
+
+def test_without_redis_the_database_counts_and_log_ins_go_on(
+    sqlite_url: str, make_client: Callable[..., TestClient]
+) -> None:
+    user = add_user(sqlite_url, (Role.CLINICIAN,))
+    # Nothing listens on port 1: every Redis call fails at once.
+    client = make_client(sqlite_url, redis_url="redis://127.0.0.1:1/0")
+    assert attempt(client, user.email, "wrong").status_code == 401
+    assert block_lengths_s(sqlite_url) == [1.0]
+    prolong_blocks(sqlite_url)
+    assert attempt(client, user.email, TEST_PASSWORD).status_code == 429
+    unblock(sqlite_url)
+    assert attempt(client, user.email, TEST_PASSWORD).status_code == 200
