@@ -20,7 +20,13 @@ from app.identity.models import User, UserSession
 from app.identity.password_policy import EMAIL_SHAPE
 from app.identity.service import find_user_by_email
 from app.identity.sessions import IssuedToken, open_session, revoke_session
-from app.identity.throttle import ThrottleStore, login_keys, normalised_email, throttle_store
+from app.identity.throttle import (
+    ThrottleKey,
+    ThrottleStore,
+    login_keys,
+    normalised_email,
+    throttle_store,
+)
 
 WRONG_CREDENTIALS = "wrong e-mail or password"
 # What an audit row keeps of an e-mail that belongs to no account.
@@ -48,7 +54,7 @@ def typed_email_for_audit(email: str) -> str:
 def _refuse(
     session: Session,
     store: ThrottleStore,
-    keys: tuple,
+    keys: tuple[ThrottleKey, ...],
     *,
     user: User | None,
     detail: str,

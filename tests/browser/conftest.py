@@ -20,6 +20,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from app.demo.seed import DEMO_USERS
 from tests.support.services import require
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -35,12 +36,8 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-DEMO_PASSWORDS = {
-    "clinician": ("clinician@demo.chamberlab", "demo-clinician-1"),
-    "therapist": ("therapist@demo.chamberlab", "demo-therapist-1"),
-    "admin": ("admin@demo.chamberlab", "demo-admin-123"),
-}
-STARTUP_TIMEOUT_S = 60
+DEMO_PASSWORDS = {demo.role.value: (demo.email, demo.password) for demo in DEMO_USERS}
+STARTUP_TIMEOUT_S = 180  # the demo clinic is seeded first; shared machines are slow
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

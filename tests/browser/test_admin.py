@@ -89,9 +89,12 @@ def test_the_cohort_csv_downloaded_from_the_export_page_matches_the_database(
     screenshot(page, "admin-export-768")
 
 
-def test_an_admin_creates_a_user_who_then_logs_in(page) -> None:
+def test_an_admin_proposes_a_user_a_clinician_confirms_and_they_choose_their_password(
+    page,
+) -> None:
     email = f"new-{uuid.uuid4().hex[:8]}@clinic.test"
     password = "a long first password"
+    own_password = "heron slate meadow 71"
     log_in(page, "admin")
     page.goto("/admin/users")
     screenshot(page, "admin-users-1280")
@@ -104,6 +107,7 @@ def test_an_admin_creates_a_user_who_then_logs_in(page) -> None:
     screenshot(page, "admin-user-new-1280")
     page.get_by_role("button", name="Create user").click()
     page.get_by_text("The user was created").wait_for()
+    assert page.get_by_text("waiting for a clinician's confirmation: therapist").is_visible()
     screenshot(page, "admin-user-edit-1280")
     page.set_viewport_size(TABLET)
     screenshot(page, "admin-user-edit-768")
@@ -112,11 +116,30 @@ def test_an_admin_creates_a_user_who_then_logs_in(page) -> None:
     screenshot(page, "admin-users-768")
     page.get_by_role("button", name="Log out").click()
     page.wait_for_url("**/login")
+    # A clinician confirms the proposed role on their account page.
+    log_in(page, "clinician")
+    page.get_by_role("link", name="My account").click()
+    page.wait_for_url("**/account")
+    screenshot(page, "account-confirm-768")
+    page.get_by_role("button", name="Confirm Tess Newcomer").click()
+    page.get_by_text("The roles were confirmed").wait_for()
+    page.get_by_role("button", name="Log out").click()
+    page.wait_for_url("**/login")
+    # The new user's first log-in asks for a password of their own before anything else.
     page.get_by_label("E-mail").fill(email)
     page.get_by_label("Password").fill(password)
     page.get_by_role("button", name="Log in").click()
+    page.wait_for_url("**/account?next=**")
+    assert "set by an administrator" in page.get_by_role("alert").inner_text()
+    page.goto("/patients")
+    page.wait_for_url("**/account?next=**")
+    page.get_by_label("Current password").fill(password)
+    page.get_by_label("New password", exact=True).fill(own_password)
+    page.get_by_label("Repeat the new password").fill(own_password)
+    page.get_by_role("button", name="Change password").click()
     page.wait_for_url("**/patients**")
     assert "Tess Newcomer" in page.locator(".who").inner_text()
+    assert "therapist" in page.locator(".who").inner_text()
 
 
 def test_the_audit_log_filters_by_patient(page, live_server: LiveServer) -> None:

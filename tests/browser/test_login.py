@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+import time
+
 from app.identity.roles import Role
 from tests.browser.conftest import LiveServer, log_in, screenshot
 from tests.service.accounts import TEST_PASSWORD, add_user
@@ -18,19 +21,32 @@ def test_wrong_credentials_say_so_and_keep_the_email(page) -> None:
     screenshot(page, "login-wrong-password")
 
 
-def test_five_failures_lock_the_account_briefly(page, live_server: LiveServer) -> None:
-    user = add_user(live_server.database_url, (Role.CLINICIAN,), label="lockout")
+def test_failed_log_ins_make_the_next_one_wait_longer_and_say_how_long(
+    page, live_server: LiveServer
+) -> None:
+    user = add_user(live_server.database_url, (Role.CLINICIAN,), label="backoff")
     page.goto("/login")
-    for attempt in range(5):
+
+    def attempt(password: str) -> str:
         page.get_by_label("E-mail").fill(user.email)
-        page.get_by_label("Password").fill(f"guess {attempt}")
+        page.get_by_label("Password").fill(password)
         page.get_by_role("button", name="Log in").click()
         page.get_by_role("alert").wait_for()
+        return page.get_by_role("alert").inner_text()
+
+    # Each failure doubles the wait (1, 2, 4 s); each guess here waits it out first.
+    for wait_s in (1, 2, 4):
+        assert "wrong e-mail or password" in attempt(f"guess {wait_s}")
+        if wait_s < 4:
+            time.sleep(wait_s + 0.2)
+    # Within the last wait even the right password is held back, with the time to wait.
+    assert re.search(r"try again in [1-4] s", attempt(TEST_PASSWORD))
+    assert "/login" in page.url
+    screenshot(page, "login-wait")
+    time.sleep(4.2)
     page.get_by_label("Password").fill(TEST_PASSWORD)
     page.get_by_role("button", name="Log in").click()
-    page.get_by_role("alert").wait_for()
-    assert "try again in" in page.get_by_role("alert").inner_text()
-    assert "/login" in page.url
+    page.wait_for_url("**/patients**")
 
 
 def test_login_lands_on_the_asked_page_and_logout_ends_the_session(page) -> None:
