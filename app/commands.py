@@ -125,6 +125,7 @@ def serve_command(args: argparse.Namespace) -> int:
     )
     from app.jobs.dispatcher import app_dispatcher
     from app.main import SERVER_FACTORY, server_app
+    from app.web.access_log import log_config
 
     settings = get_settings()
     if args.workers < 1:
@@ -151,6 +152,7 @@ def serve_command(args: argparse.Namespace) -> int:
                 port=args.port,
                 workers=args.workers,
                 log_level="info",
+                log_config=log_config(),
             )
         finally:
             done.set()
@@ -161,7 +163,11 @@ def serve_command(args: argparse.Namespace) -> int:
     if settings.seeds_demo_clinic:
         seed_demo_users(settings)
         print_demo_credentials()
-    server = uvicorn.Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info"))
+    server = uvicorn.Server(
+        uvicorn.Config(
+            app, host=args.host, port=args.port, log_level="info", log_config=log_config()
+        )
+    )
 
     def seed_in_background() -> None:
         # Synthesising the recordings takes seconds: the server answers meanwhile.

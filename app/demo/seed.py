@@ -22,7 +22,7 @@ from app.core.db import session_factory
 from app.identity.models import User
 from app.identity.roles import Role
 from app.identity.schemas import UserCreate
-from app.identity.service import create_user, find_user_by_email
+from app.identity.service import create_user, decide_proposal, find_user_by_email
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate
 from app.patients.service import create_patient
@@ -45,9 +45,9 @@ class DemoUser:
 
 
 DEMO_USERS = (
-    DemoUser("clinician@demo.chamberlab", "Demo Clinician", Role.CLINICIAN, "demo-clinician-1"),
-    DemoUser("therapist@demo.chamberlab", "Demo Therapist", Role.THERAPIST, "demo-therapist-1"),
-    DemoUser("admin@demo.chamberlab", "Demo Admin", Role.ADMIN, "demo-admin-123"),
+    DemoUser("clinician@demo.chamberlab", "Demo Clinician", Role.CLINICIAN, "quiet-harbour-51"),
+    DemoUser("therapist@demo.chamberlab", "Demo Therapist", Role.THERAPIST, "amber-orchard-27"),
+    DemoUser("admin@demo.chamberlab", "Demo Admin", Role.ADMIN, "granite-violet-83"),
 )
 
 
@@ -174,14 +174,22 @@ def seed_demo_users(settings: Settings) -> None:
     with session_factory(settings.database_url)() as session:
         if find_user_by_email(session=session, email=DEMO_USERS[0].email) is not None:
             return
-        for demo in DEMO_USERS:
-            create_user(
+        users = {
+            demo.role: create_user(
                 session=session,
                 data=UserCreate(
                     email=demo.email, name=demo.name, roles=[demo.role], password=demo.password
                 ),
                 actor=None,
             )
+            for demo in DEMO_USERS
+        }
+        # The first clinician is the bootstrap; the demo clinician confirms the therapist.
+        for user in users.values():
+            if user.proposed_roles:
+                decide_proposal(
+                    session=session, user_id=user.id, clinician=users[Role.CLINICIAN], confirm=True
+                )
 
 
 def demo_patients_pending(settings: Settings) -> bool:

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 
+from app.demo.seed import DEMO_USERS
 from app.main import API_PREFIX
 from tests.service.clinic import Clinic
 from tests.service.recordings.test_file_check_lifetime import start_server, wait_until_up
@@ -17,7 +18,7 @@ from tests.service.recordings.test_file_check_lifetime import start_server, wait
 BODY_TIMEOUT_S = 2
 ANSWER_TIMEOUT_S = 15.0
 FIFTY_MB = 50 * 1024 * 1024
-DEMO_CLINICIAN = {"email": "clinician@demo.chamberlab", "password": "demo-clinician-1"}
+DEMO_CLINICIAN = {"email": DEMO_USERS[0].email, "password": DEMO_USERS[0].password}
 
 
 @pytest.fixture(scope="module")
