@@ -1,9 +1,10 @@
 """Requesting, reading and completing treatment plans.
 
 A plan rests on the tissue values of the patient's reported analysis of that leg (the
-run ``app/analysis/reported.py`` selects for the newest analysed recording): the
-estimator's standard μ and k, or the newest succeeded calibration of that run. A new
-request always makes a new row; every view is audited.
+run ``app/analysis/reported.py`` selects for the newest analysed recording): "reported"
+takes what that recording reports (the clinician's choice: the run's standard μ and k, or
+the calibration chosen), "standard" the run's own and "calibrated" its newest succeeded
+calibration. A new request always makes a new row; every view is audited.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.analysis.models import AnalysisRun
+from app.analysis.models import AnalysisRun, ReportedChoice, ReportedSource
 from app.analysis.reported import reported_run_id
 from app.audit.service import record_event
 from app.core.errors import NotFoundError, UnprocessableError
@@ -67,11 +68,34 @@ def _calibration(session: Session, run: AnalysisRun) -> SimulationRun | None:
     ).first()
 
 
+def _reported_calibration(session: Session, run: AnalysisRun) -> SimulationRun | None:
+    """The calibration whose values the run's recording reports, if the clinician chose one
+    of this run's; None where the recording reports standard values."""
+    choice = session.scalars(
+        select(ReportedChoice)
+        .where(ReportedChoice.recording_id == run.recording_id)
+        .order_by(ReportedChoice.id.desc())
+        .limit(1)
+    ).first()
+    if (
+        choice is None
+        or choice.source != ReportedSource.CALIBRATED.value
+        or choice.analysis_run_id != run.id
+        or choice.simulation_run_id is None
+    ):
+        return None
+    return session.get(SimulationRun, choice.simulation_run_id)
+
+
 def tissue_values(session: Session, run: AnalysisRun, choice: str) -> dict[str, Any]:
-    """μ, k and k's interval from the run ("standard") or its newest calibration
-    ("calibrated"); "reported" takes the calibration when there is one. The geometry is
-    the run's own."""
-    calibration = _calibration(session, run) if choice != "standard" else None
+    """μ, k and k's interval from the run ("standard"), its newest calibration
+    ("calibrated") or what its recording reports ("reported": the calibration a clinician
+    chose, else the run's own). The geometry is the run's own."""
+    calibration = {
+        "standard": lambda: None,
+        "calibrated": lambda: _calibration(session, run),
+        "reported": lambda: _reported_calibration(session, run),
+    }[choice]()
     if choice == "calibrated" and calibration is None:
         raise UnprocessableError(
             f"tissue: analysis run {run.id} has no succeeded calibration; plan with the "

@@ -16,6 +16,7 @@ from app.analysis.service import create_run
 from app.audit.models import AuditEvent
 from app.core.db import session_factory
 from app.main import API_PREFIX
+from app.planning.service import tissue_values
 from app.recordings.models import Recording
 from app.recordings.parameters import AnalysisParameters
 from app.simulations.job import simulate_run
@@ -132,13 +133,19 @@ def test_a_reanalysis_is_reported_only_when_a_clinician_chooses_it(clinic):
     assert all(a.entity_id == str(recording_id) and a.patient_id for a in audits)
 
 
-def test_a_calibration_reported_is_the_trends_and_the_exports_value(clinic):
+def planned_tissue(clinic: Clinic, run_id: int) -> dict:
+    with session_factory(clinic.settings.database_url)() as session:
+        return tissue_values(session, session.get(AnalysisRun, run_id), "reported")
+
+
+def test_a_calibration_reported_is_the_trends_and_the_exports_and_the_plans_value(clinic):
     upload = analyse(clinic, SHORT_RECORDING)
     left = SimulationClinic(clinic=clinic, analysis=upload)
     calibration_id = left.new_simulation(CHEAP_CALIBRATION)
     assert simulate_run(calibration_id, left.context) == "succeeded"
     calibration = left.simulation(calibration_id)
     assert trend_point(clinic)["mu_kpa"] == upload["mu_kpa"]  # calibrated, not yet reported
+    assert planned_tissue(clinic, upload["id"])["source"] == "standard"
 
     chosen = choose(
         clinic,
@@ -158,6 +165,8 @@ def test_a_calibration_reported_is_the_trends_and_the_exports_value(clinic):
     assert row["reported"] == "calibrated" and int(row["simulation_run_id"]) == calibration_id
     assert float(row["mu_kpa"]) == upload["mu_kpa"]  # the standard column stays beside it
     assert float(row["mu_calibrated_kpa"]) == calibration.mu_calibrated_kpa
+    tissue = planned_tissue(clinic, upload["id"])  # a plan rests on what is reported
+    assert tissue["source"] == "calibrated" and tissue["k_m2"] == calibration.k_calibrated_m2
     visit_page = clinic.client.get(f"/visits/{clinic.visit.id}", headers=clinic.headers())
     assert visit_page.status_code == 200
 
