@@ -159,6 +159,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", help="write the raw results (JSON) here")
     parser.add_argument("--report", help="print the table of saved results (comma-separated files)")
+    parser.add_argument(
+        "--skip-saved", help="leave out the cases already in this results file (a resumed run)"
+    )
     args = parser.parse_args()
     if args.report:
         saved = []
@@ -171,6 +174,13 @@ def main() -> None:
     todo = [c for model in models for c in cases([model])[: args.cases]]
     if args.only_k_m2 is not None:
         todo = [c for c in todo if len(c.pressures) > 1 or abs(c.k_m2 / args.only_k_m2 - 1) < 1e-6]
+    if args.skip_saved:
+        with open(args.skip_saved, encoding="utf-8") as handle:
+            saved = [
+                Case(**{**r["case"], "pressures": tuple(r["case"]["pressures"])})
+                for r in json.load(handle)
+            ]
+        todo = [c for c in todo if c not in saved]
     print(table(run_all(compare, todo, args.workers, _progress, args.out)))
 
 
