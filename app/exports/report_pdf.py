@@ -189,13 +189,23 @@ def render_report(report: RecordingReport) -> bytes:
     page.rule()
 
     found = report.stored.result
-    reported = Headline(
-        mu_kpa=found.mu_kpa,
-        mu_ci95_kpa=found.mu_kpa_ci95,
-        k_m2=found.k_m2,
-        k_ci95_m2=found.k_m2_ci95,
+    calibrated = report.limb is not None and report.limb.source == "calibrated"
+    # The values reported for the recording: a calibration's where a clinician chose one.
+    reported = (
+        Headline.model_validate(report.limb.model_dump())
+        if calibrated and report.limb is not None
+        else Headline(
+            mu_kpa=found.mu_kpa,
+            mu_ci95_kpa=found.mu_kpa_ci95,
+            k_m2=found.k_m2,
+            k_ci95_m2=found.k_m2_ci95,
+        )
     )
-    page.heading("Result")
+    page.heading(
+        "Result (this model's calibration, chosen as the reported value)"
+        if calibrated
+        else "Result (standard method)"
+    )
     page.pair(MU_WORDS, mu_text(reported))
     page.pair(K_WORDS, k_text(reported, found.k_reason))
     page.pair("Compared with baseline", baseline_text(report.limb))

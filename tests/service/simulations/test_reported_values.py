@@ -9,12 +9,14 @@ import dataclasses
 import io
 
 import pytest
+from pypdf import PdfReader
 from sqlalchemy import select
 
 from app.analysis.models import AnalysisRun
 from app.analysis.service import create_run
 from app.audit.models import AuditEvent
 from app.core.db import session_factory
+from app.exports import report_pdf
 from app.main import API_PREFIX
 from app.planning.service import tissue_values
 from app.recordings.models import Recording
@@ -166,6 +168,14 @@ def test_a_calibration_reported_is_the_trends_and_the_exports_and_the_plans_valu
     assert float(row["mu_kpa"]) == upload["mu_kpa"]  # the standard column stays beside it
     assert float(row["mu_calibrated_kpa"]) == calibration.mu_calibrated_kpa
     tissue = planned_tissue(clinic, upload["id"])  # a plan rests on what is reported
+    pdf = clinic.client.get(
+        f"{API_PREFIX}/recordings/{upload['recording_id']}/report.pdf", headers=clinic.headers()
+    )
+    text = " ".join(
+        " ".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf.content)).pages).split()
+    )
+    assert "this model's calibration, chosen as the reported value" in text
+    assert report_pdf.kpa(calibration.mu_calibrated_kpa) in text
     assert tissue["source"] == "calibrated" and tissue["k_m2"] == calibration.k_calibrated_m2
     visit_page = clinic.client.get(f"/visits/{clinic.visit.id}", headers=clinic.headers())
     assert visit_page.status_code == 200
