@@ -169,8 +169,10 @@ def test_the_report_holds_what_the_patient_record_needs(analysed):
     assert "<script>alert(1)" not in page.text
     with session_factory(clinic.database_url)() as session:
         sha256 = session.get(Recording, run["recording_id"]).sha256
-    assert "Method: chamberlab METHOD.md §3–§5" in text
-    assert "eq. 21" in text and "eq. 22" in text
+    # The method in a clinician's words, not the equations' numbers.
+    assert "How it was measured: the tissue stiffness (shear modulus μ)" in text
+    assert "fluid mobility (permeability k)" in text
+    assert "METHOD.md" not in text and "eq. 2" not in text
     assert run["estimator_version"] in text
     assert sha256 in text
     assert f"{format_number(run['mu_kpa'])} kPa" in text
