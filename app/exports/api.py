@@ -18,7 +18,7 @@ from app.exports.cohort import CohortFilter, audit_export, data_dictionary, stre
 from app.exports.fhir import patient_fhir, recording_fhir
 from app.exports.report import gather_report
 from app.exports.report_pdf import render_report
-from app.identity.deps import AdminUser, StaffUser
+from app.identity.deps import AdminUser, ClinicalUser
 from app.patients.models import IslStage
 
 router = APIRouter(tags=["exports"])
@@ -100,10 +100,11 @@ PDF_RESPONSE: dict[int | str, dict[str, Any]] = {
     summary="The recording's report for the patient record: one A4 page (the print is audited)",
 )
 def recording_report_pdf(
-    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+    recording_id: EntityId, user: ClinicalUser, session: SessionDep, settings: SettingsDep
 ) -> Response:
     """The reported run's μ and k with their intervals, baseline and other-leg comparisons,
-    the leg's course, the findings; identifying fields for clinical roles only."""
+    the leg's course, the findings; for the roles that view the recording (it carries the
+    visit's date, which the admins' pseudonymous view never shows)."""
     report = gather_report(
         session=session, recording_id=recording_id, user=user, clinic_name=settings.clinic_name
     )
@@ -128,9 +129,9 @@ FHIR_RESPONSE: dict[int | str, dict[str, Any]] = {
     summary="FHIR R4 DiagnosticReport: the report PDF and the Observations of μ and k",
 )
 def recording_fhir_report(
-    recording_id: EntityId, user: StaffUser, session: SessionDep, settings: SettingsDep
+    recording_id: EntityId, user: ClinicalUser, session: SessionDep, settings: SettingsDep
 ) -> JSONResponse:
-    """The reported run; identifying patient data for clinical roles only (audited)."""
+    """The reported run, for the roles that view the recording (audited)."""
     report = gather_report(
         session=session,
         recording_id=recording_id,
@@ -148,8 +149,10 @@ def recording_fhir_report(
     responses=FHIR_RESPONSE,
     summary="FHIR R4 Bundle of the patient's reported results",
 )
-def patient_fhir_bundle(patient_id: EntityId, user: StaffUser, session: SessionDep) -> JSONResponse:
-    """Per recording its reported run; identifying data for clinical roles only (audited)."""
+def patient_fhir_bundle(
+    patient_id: EntityId, user: ClinicalUser, session: SessionDep
+) -> JSONResponse:
+    """Per recording its reported run, for the roles that view recordings (audited)."""
     bundle = patient_fhir(session=session, patient_id=patient_id, user=user)
     return JSONResponse(bundle, media_type=FHIR_MEDIA_TYPE)
 

@@ -9,8 +9,6 @@ the same shift in every export, so the intervals between visits are kept.
 
 from __future__ import annotations
 
-import hashlib
-import hmac
 from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, timedelta, timezone
@@ -25,13 +23,12 @@ from app.analysis.reported import reported_run_id
 from app.core.units import SECONDS_PER_DAY
 from app.exports.cohort import CohortFilter, csv_text
 from app.exports.sql import safe_text
+from app.patients.date_shift import date_shift_days
 from app.patients.models import Patient
 from app.recordings.models import Limb, Recording
 from app.visits.models import Visit
 
 FORM = "chamber_test"
-SHIFT_DAYS = 365  # offsets 0 … 364
-SHIFT_CONTEXT = b"chamberlab REDCap date shift"
 
 # REDCap's data dictionary, column for column, as its import expects the header.
 DICTIONARY_HEADER = (
@@ -158,13 +155,6 @@ def dictionary_rows() -> list[tuple[str, ...]]:
 
 def data_dictionary() -> Iterator[str]:
     return csv_text([DICTIONARY_HEADER, *dictionary_rows()])
-
-
-def date_shift_days(patient_id: int, secret_key: str) -> int:
-    """The patient's secret shift: an HMAC of the id under a key derived from the secret."""
-    key = hmac.new(secret_key.encode(), SHIFT_CONTEXT, hashlib.sha256).digest()
-    digest = hmac.new(key, str(patient_id).encode(), hashlib.sha256).digest()
-    return int.from_bytes(digest[:8], "big") % SHIFT_DAYS
 
 
 def local_day(moment: datetime, offset_min: int) -> date:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import base64
 import io
-import json
 
 from fhir.resources.R4B.bundle import Bundle
 from fhir.resources.R4B.diagnosticreport import DiagnosticReport
@@ -106,20 +105,12 @@ def test_a_patients_bundle_of_reported_results(measured_course: MeasuredCourse) 
     assert len(mus) == 4 and all(o.valueQuantity.unit == "kPa" for o in mus)
 
 
-def test_an_admin_gets_no_identifying_data(measured_course: MeasuredCourse) -> None:
+def test_an_admin_gets_no_fhir_export(measured_course: MeasuredCourse) -> None:
+    # It carries the visit's date and the report, which the pseudonymous view never shows.
     course = measured_course
     recording_id = course.recordings[(0, "left")]
-    for document in (
-        fhir(course, f"/recordings/{recording_id}/fhir", role="admin"),
-        fhir(course, f"/patients/{course.patient.id}/fhir", role="admin"),
-    ):
-        text = json.dumps(document, ensure_ascii=False)
-        assert course.patient.study_code in text
-        for identifying in (course.patient.name, course.patient.hospital_number, "1961-05-17"):
-            assert identifying not in text
-    # The report's PDF inside is pseudonymous too.
-    report = DiagnosticReport.model_validate(
-        fhir(course, f"/recordings/{recording_id}/fhir", role="admin")
-    )
-    pdf = PdfReader(io.BytesIO(report.presentedForm[0].data))
-    assert course.patient.name not in pdf.pages[0].extract_text()
+    for path in (f"/recordings/{recording_id}/fhir", f"/patients/{course.patient.id}/fhir"):
+        refused = course.clinic.client.get(
+            API_PREFIX + path, headers=course.clinic.headers("admin")
+        )
+        assert refused.status_code == 403

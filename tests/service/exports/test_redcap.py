@@ -10,8 +10,8 @@ from sqlalchemy import select
 
 from app.audit.models import AuditEvent
 from app.core.db import session_factory
-from app.exports.redcap import date_shift_days
 from app.main import API_PREFIX
+from app.patients.date_shift import date_shift_days
 from tests.service.exports.conftest import MeasuredCourse
 
 # REDCap's data dictionary columns, as its "Data Dictionary" import expects them.

@@ -80,13 +80,14 @@ def test_the_report_is_one_a4_page_with_what_the_record_needs(
     ]
 
 
-def test_an_admins_report_is_pseudonymous(measured_course: MeasuredCourse) -> None:
+def test_an_admin_prints_no_report(measured_course: MeasuredCourse) -> None:
+    # The report dates the visit, which the admins' pseudonymous view never shows.
     course = measured_course
-    _, text = report(course, course.recordings[(0, "right")], "admin")
-    assert f"study code {course.patient.study_code}" in text
-    for identifying in (course.patient.name, course.patient.hospital_number, "1961-05-17"):
-        assert identifying not in text
-    assert "this visit is the leg's baseline" in text
+    refused = course.clinic.client.get(
+        f"{API_PREFIX}/recordings/{course.recordings[(0, 'right')]}/report.pdf",
+        headers=course.clinic.headers("admin"),
+    )
+    assert refused.status_code == 403
 
 
 def test_without_dejavu_the_report_spells_out_what_helvetica_lacks(

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 
 from fastapi.testclient import TestClient
 
+from app.patients.date_shift import date_shift_days
 from tests.service.accounts import Account
 from tests.service.records import new_patient, new_visit
+from tests.support.keys import TEST_SECRET_KEY
 
 
 def visits_url(patient_id: int) -> str:
@@ -86,9 +88,43 @@ def test_visits_list_in_time_order_within_a_range(
     ranged = pg_client.get(
         visits_url(patient.id),
         params={"since": "2026-05-03T09:00:00Z", "until": "2026-05-20T09:00:00Z"},
-        headers=headers,
+        headers=accounts["clinician"].headers,
     ).json()
     assert [item["id"] for item in ranged["items"]] == [made[3].id, made[11].id]
+
+
+def test_admins_see_every_visit_moment_shifted_by_the_patients_secret_offset(
+    pg_client: TestClient, accounts: dict[str, Account], postgres_url: str
+) -> None:
+    author = accounts["clinician"].user
+    patient = new_patient(postgres_url, author)
+    at = {d: datetime(2026, 5, d, 9, tzinfo=UTC) for d in (3, 17)}
+    made = {d: new_visit(postgres_url, patient, author, visit_at=at[d]) for d in at}
+    shift = timedelta(days=date_shift_days(patient.id, TEST_SECRET_KEY))
+    listed = pg_client.get(visits_url(patient.id), headers=accounts["admin"].headers).json()
+    seen = {item["id"]: item for item in listed["items"]}
+    for day, visit in made.items():
+        item = seen[visit.id]
+        assert datetime.fromisoformat(item["visit_at"]) == at[day] - shift
+        real = pg_client.get(
+            f"/api/v1/visits/{visit.id}", headers=accounts["clinician"].headers
+        ).json()
+        for moment in ("created_at", "updated_at"):  # the record's own moments too
+            assert (
+                datetime.fromisoformat(item[moment]) == datetime.fromisoformat(real[moment]) - shift
+            )
+        one = pg_client.get(f"/api/v1/visits/{visit.id}", headers=accounts["admin"].headers)
+        assert one.json()["visit_at"] == item["visit_at"]
+    # The range an admin asks for is in the dates an admin is shown.
+    ranged = pg_client.get(
+        visits_url(patient.id),
+        params={
+            "since": (at[17] - shift).isoformat(),
+            "until": (at[17] - shift + timedelta(hours=1)).isoformat(),
+        },
+        headers=accounts["admin"].headers,
+    ).json()
+    assert [item["id"] for item in ranged["items"]] == [made[17].id]
 
 
 def test_therapists_edit_visits_but_not_patients(

@@ -51,6 +51,9 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("GET", "/visits/{visit_id}"): STAFF,
     ("PATCH", "/visits/{visit_id}"): CLINICAL,
     ("DELETE", "/visits/{visit_id}"): ADMIN,
+    ("POST", "/patients/{patient_id}/plans"): CLINICAL,
+    ("GET", "/patients/{patient_id}/plans"): STAFF,
+    ("GET", "/plans/{plan_id}"): STAFF,
     ("POST", "/visits/{visit_id}/recordings"): CLINICIAN,
     ("GET", "/recordings/{recording_id}"): CLINICAL,
     ("GET", "/recordings/{recording_id}/raw"): CLINICAL,
@@ -68,9 +71,9 @@ ACCESS: dict[tuple[str, str], frozenset[Role]] = {
     ("GET", "/exports/data-dictionary.csv"): ADMIN,
     ("GET", "/exports/redcap.csv"): ADMIN,
     ("GET", "/exports/redcap-data-dictionary.csv"): ADMIN,
-    ("GET", "/recordings/{recording_id}/report.pdf"): STAFF,
-    ("GET", "/recordings/{recording_id}/fhir"): STAFF,
-    ("GET", "/patients/{patient_id}/fhir"): STAFF,
+    ("GET", "/recordings/{recording_id}/report.pdf"): CLINICAL,
+    ("GET", "/recordings/{recording_id}/fhir"): CLINICAL,
+    ("GET", "/patients/{patient_id}/fhir"): CLINICAL,
 }
 
 BEFORE_PASSWORD_CHANGE = {
