@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from datetime import date, datetime
 from decimal import Decimal
 from enum import Enum
 from typing import Any, Protocol
 
-from sqlalchemy import Select, insert, select
+from sqlalchemy import ColumnElement, Select, and_, insert, or_, select
 from sqlalchemy.orm import Session
 
 from app.audit.chain import seal_rows
@@ -120,6 +120,46 @@ def record_views(
         session.execute(insert(AuditEvent), rows)
 
 
+# Marks each patient id in a list view's detail, so that a filter by patient finds the view.
+SHOWN_ID_MARK = "#"
+
+
+def list_view_detail(label: str, entity_type: str, patient_ids: Sequence[int]) -> str:
+    """The detail of one list view's row, naming every patient shown, e.g.
+    "list of 2 patients shown: #12 #15"."""
+    named = " ".join(f"{SHOWN_ID_MARK}{patient_id}" for patient_id in patient_ids)
+    return f"{label} of {len(patient_ids)} {entity_type}s shown: {named}".rstrip()
+
+
+def record_list_view(
+    session: Session,
+    *,
+    actor: Actor,
+    entity_type: str,
+    patient_ids: Sequence[int],
+    label: str = "list",
+) -> AuditEvent:
+    """One "view" row for a list of several patients' records, naming them all in its
+    detail: a row per patient shown cost a quarter of the list page."""
+    return record_event(
+        session,
+        actor=actor,
+        action="view",
+        entity_type=entity_type,
+        entity_id=None,
+        detail=list_view_detail(label, entity_type, patient_ids),
+    )
+
+
+def concerns_patient(patient_id: int) -> ColumnElement[bool]:
+    """The rows about one patient: those that carry its id, and the list views naming it."""
+    named = (AuditEvent.detail + " ").like(f"%{SHOWN_ID_MARK}{patient_id} %")
+    return or_(
+        AuditEvent.patient_id == patient_id,
+        and_(AuditEvent.patient_id.is_(None), AuditEvent.action == "view", named),
+    )
+
+
 def changes(
     before: Mapping[str, Any], after: Mapping[str, Any]
 ) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -141,7 +181,7 @@ def audit_query(
     if actor_id is not None:
         query = query.where(AuditEvent.actor_id == actor_id)
     if patient_id is not None:
-        query = query.where(AuditEvent.patient_id == patient_id)
+        query = query.where(concerns_patient(patient_id))
     if action is not None:
         query = query.where(AuditEvent.action == action)
     if entity_type is not None:

@@ -9,7 +9,7 @@ from typing import Any, TypeVar
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
-from app.audit.service import Actor, changes, record_event, record_views
+from app.audit.service import Actor, changes, record_event, record_list_view
 
 RecordT = TypeVar("RecordT")
 
@@ -56,12 +56,15 @@ class Trail:
     ) -> AuditEvent:
         return self._record(session, actor, "view", record, detail=detail)
 
-    def viewed_all(
-        self, session: Session, actor: Actor, records: Iterable[Any], *, detail: str | None = None
-    ) -> None:
-        """A "view" row for each of ``records`` (the rows of a list), inserted together."""
-        shown = [(record.id, self.patient_of(record)) for record in records]
-        record_views(session, actor=actor, entity_type=self.entity_type, shown=shown, detail=detail)
+    def viewed_all(self, session: Session, actor: Actor, records: Iterable[Any]) -> AuditEvent:
+        """One "view" row for the rows of a list, naming the patient of each."""
+        shown = [self.patient_of(record) for record in records]
+        return record_list_view(
+            session,
+            actor=actor,
+            entity_type=self.entity_type,
+            patient_ids=[patient_id for patient_id in shown if patient_id is not None],
+        )
 
     def view(self, session: Session, actor: Actor, record: RecordT) -> RecordT:
         """``record``, once its view is audited and committed."""

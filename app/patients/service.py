@@ -119,13 +119,14 @@ def _filtered(query: Select, filters: PatientFilter, user: User) -> Select:
 def list_patients(
     *, session: Session, filters: PatientFilter, user: User, limit: int, offset: int
 ) -> tuple[list[Patient], int]:
-    """One page of matching patients by study code; each patient shown is audited as viewed."""
+    """One page of matching patients by study code; the view audited in one row naming
+    each patient shown."""
     ensure_role_holder(user)
     query = _filtered(select(Patient), filters, user)
     total = count_rows(session, query)
     page = query.order_by(Patient.study_code).limit(limit).offset(offset)
     patients = list(session.scalars(page))
-    TRAIL.viewed_all(session, user, patients, detail="list")
+    TRAIL.viewed_all(session, user, patients)
     session.commit()
     return patients, total
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Callable
 from datetime import timedelta
 
@@ -11,6 +12,7 @@ from sqlalchemy import delete, select, text, update
 from sqlalchemy.exc import DBAPIError
 
 from app.audit.models import AuditEvent
+from app.audit.service import record_list_view
 from app.audit_log.redaction import IDENTIFYING_FIELDS, REDACTED, audit_event_out
 from app.core.db import get_engine, session_factory, utcnow
 from app.identity.roles import Role
@@ -56,7 +58,7 @@ def test_a_typical_session_leaves_one_row_per_access_and_change(
         (c, "login", "user", str(c), None),
         (c, "create", "patient", p, pid),
         (c, "view", "patient", p, pid),
-        (c, "view", "patient", p, pid),
+        (c, "view", "patient", None, None),  # the list, naming the patient in its detail
         (c, "update", "patient", p, pid),
         (c, "create", "visit", v, pid),
         (c, "view", "visit", None, pid),
@@ -160,3 +162,34 @@ def test_identifying_values_of_every_audited_kind_are_redacted_for_non_clinical_
             redacted = getattr(audit_event_out(event, reader_is_clinical=False), side)
             assert redacted == {name: REDACTED for name in hidden} | {"kept": "visible"}
             assert getattr(audit_event_out(event, reader_is_clinical=True), side) == values
+
+
+def test_a_list_view_is_one_row_found_by_each_patient_it_names_and_no_other(
+    pg_client: TestClient, accounts: dict[str, Account], postgres_url: str
+) -> None:
+    clinician = accounts["clinician"]
+    tag = uuid.uuid4().hex[:8]
+    listed = [new_patient(postgres_url, clinician.user, name=f"Listed {tag}") for _ in range(2)]
+    outside = new_patient(postgres_url, clinician.user, name=f"Elsewhere {tag}")
+    answer = pg_client.get(
+        "/api/v1/patients", params={"q": f"listed {tag}"}, headers=clinician.headers
+    )
+    assert sorted(p["id"] for p in answer.json()["items"]) == sorted(p.id for p in listed)
+
+    def views_naming(patient_id: int) -> list[str]:
+        params = {"patient_id": patient_id, "user_id": clinician.user.id, "action": "view"}
+        response = pg_client.get(AUDIT, params=params, headers=accounts["admin"].headers)
+        assert response.status_code == 200
+        return [e["detail"] for e in response.json()["items"] if e["entity_id"] is None]
+
+    in_order = sorted(listed, key=lambda patient: patient.study_code)
+    one_row = [f"list of 2 patients shown: #{in_order[0].id} #{in_order[1].id}"]
+    assert views_naming(listed[0].id) == views_naming(listed[1].id) == one_row
+    assert views_naming(outside.id) == []
+    # An id whose digits begin another's is not taken for it.
+    with session_factory(postgres_url)() as session:
+        record_list_view(
+            session, actor=clinician.user, entity_type="patient", patient_ids=[outside.id * 10 + 1]
+        )
+        session.commit()
+    assert views_naming(outside.id) == []

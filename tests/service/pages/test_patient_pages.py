@@ -17,6 +17,7 @@ from sqlalchemy import event, select
 
 from app.analysis.models import AnalysisRun
 from app.audit.models import AuditEvent
+from app.audit.service import audit_query
 from app.core.db import get_engine, session_factory, utcnow
 from app.identity.models import User
 from app.identity.roles import Role
@@ -259,13 +260,38 @@ def test_the_list_page_costs_the_same_queries_for_one_or_fifty_patients(clinic: 
     assert counts[1] == counts[6], counts
 
 
-def test_listing_patients_is_audited_per_patient_shown(clinic: Clinic) -> None:
-    patient, _ = measured_patient(clinic, name=f"Audit {uuid.uuid4().hex[:8]}")
-    clinic.client().get("/patients", params={"q": patient.study_code})
-    rows = audit_rows(clinic.database_url, clinic.users["clinician"], patient.id)
-    assert [(r.action, r.entity_type, r.detail) for r in rows if r.detail == "list"] == [
-        ("view", "patient", "list")
+def test_listing_patients_is_audited_in_one_row_naming_each_patient_shown(clinic: Clinic) -> None:
+    tag = uuid.uuid4().hex[:8]
+    shown = [measured_patient(clinic, visits=1, name=f"Audit {tag}")[0] for _ in range(3)]
+    reader = clinic.users["clinician"]
+    started = utcnow()
+    page = clinic.client().get("/patients", params={"q": f"audit {tag}"})
+    assert page.text.count('<td><a href="/patients/') == 3
+    with session_factory(clinic.database_url)() as session:
+        views = list(
+            session.scalars(
+                select(AuditEvent).where(
+                    AuditEvent.actor_id == reader.id,
+                    AuditEvent.occurred_at >= started,
+                    AuditEvent.entity_type == "patient",
+                )
+            )
+        )
+        found = {
+            patient.id: list(
+                session.scalars(
+                    audit_query(actor_id=reader.id, patient_id=patient.id, since=started)
+                )
+            )
+            for patient in shown
+        }
+    in_order = sorted(shown, key=lambda patient: patient.study_code)
+    assert [(v.action, v.entity_id, v.patient_id, v.detail) for v in views] == [
+        ("view", None, None, "list of 3 patients shown: " + " ".join(f"#{p.id}" for p in in_order))
     ]
+    assert {pid: [e.id for e in events] for pid, events in found.items()} == {
+        patient.id: [views[0].id] for patient in shown
+    }
 
 
 # --- the patient page ---
