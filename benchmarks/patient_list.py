@@ -1,12 +1,15 @@
-"""What the patient list's cost is made of: the same requests with and without its audit rows.
+"""What the patient list's cost is made of: the same requests with its audit row, with a row
+per patient shown (as it was audited before), and with none.
 
-    .venv/bin/python -m benchmarks.patient_list [--patients 60] [--requests 30]
+    .venv/bin/python -m benchmarks.patient_list [--patients 60] [--requests 30] [--rounds 3]
 
 A scratch SQLite clinic with ``--patients`` patients; the list page (``/patients``, 50
 rows) and the API list (``limit=50``) are fetched in-process, and each request's processor
-time is measured, first as served, then with the list's audit rows left out (here only,
-to measure their share; the service always writes them). Prints the median processor
-milliseconds of each and the audit rows' share.
+time is measured in three ways, taken in turn for ``--rounds`` rounds so that the
+machine's drift falls on all three alike: as served (one audit row per view naming the
+patients shown), with a row per patient shown instead, and with no audit row (here only,
+to measure its share; the service always writes it). Prints the median processor
+milliseconds of each.
 """
 
 from __future__ import annotations
@@ -15,11 +18,14 @@ import argparse
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from fastapi.testclient import TestClient
 
 import app.patients.service as patients_service
+from app.audit.service import record_views
 from app.core.config import Settings
 from app.core.migrate import upgrade_database
 from app.identity.roles import Role
@@ -43,6 +49,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--patients", type=int, default=60)
     parser.add_argument("--requests", type=int, default=30)
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="chamberlab-patient-list-"))
     url = f"sqlite:///{root / 'db.sqlite'}"
@@ -61,20 +68,32 @@ def main() -> None:
             },
         )  # fmt: skip
         assert created.status_code == 201, created.text
-    served = {name: processor_ms(client, path, args.requests) for name, path in ROUTES.items()}
     trail = type(patients_service.TRAIL)
-    writes_rows = trail.viewed_all
-    trail.viewed_all = lambda *_, **__: None  # type: ignore[method-assign]
+    as_served = trail.viewed_all
+
+    def row_per_patient(self: Any, session: Any, actor: Any, records: Any) -> None:
+        shown = [(record.id, self.patient_of(record)) for record in records]
+        record_views(session, actor=actor, entity_type=self.entity_type, shown=shown)
+
+    ways: dict[str, Callable[..., Any]] = {
+        "as served (one audit row)": as_served,
+        "a row per patient shown": row_per_patient,
+        "no audit row": lambda *_, **__: None,
+    }
+    spent: dict[tuple[str, str], list[float]] = {}
     try:
-        bare = {name: processor_ms(client, path, args.requests) for name, path in ROUTES.items()}
+        for _ in range(args.rounds):
+            for way, audit in ways.items():
+                trail.viewed_all = audit  # type: ignore[method-assign]
+                for name, path in ROUTES.items():
+                    spent.setdefault((name, way), []).append(
+                        processor_ms(client, path, args.requests)
+                    )
     finally:
-        trail.viewed_all = writes_rows  # type: ignore[method-assign]
+        trail.viewed_all = as_served  # type: ignore[method-assign]
     for name in ROUTES:
-        share = 1 - bare[name] / served[name]
-        print(
-            f"{name}: {served[name]:.1f} ms of processor per request as served, "
-            f"{bare[name]:.1f} ms without the audit rows (their share {share:.0%})"
-        )
+        figures = ", ".join(f"{way} {statistics.median(spent[name, way]):.1f} ms" for way in ways)
+        print(f"{name}, processor per request: {figures}")
 
 
 if __name__ == "__main__":
