@@ -2,6 +2,7 @@
 
     .venv/bin/python -m benchmarks.load [--clinicians 20] [--uploads-each 3] [--readers 50]
                                         [--read-seconds 60] [--think-s 1.0]
+                                        [--alone-requests 20] [--alone-uploads 3]
 
 On loopback only, a scratch PostgreSQL database is migrated and seeded
 (benchmarks/seed_service.py: 1,000 patients, 10,000 visits, 20,000 runs), then
@@ -21,15 +22,25 @@ uploads are done. Every call carries a bearer token (cookies are Secure on
 plain http outside the embedded mode). Afterwards the database is asked
 whether every accepted upload got exactly one run and it succeeded.
 
-Targets: no errors; p95 < 300 ms for each page and trend read; every upload
-analysed within 60 s of its acceptance. The load generator runs in this
-process on the same cores as the server and workers, so the figures include
-its share of the CPU. The exit code is 0 for any completed run.
+Before the load, on the same server: one user alone fetches each page
+``--alone-requests`` times in turn and uploads ``--alone-uploads`` recordings one
+after another; each route's p50 and its server CPU per request are measured there.
+
+Targets, as ratios of the same run (absolute ones do not carry between machines):
+each page's p95 under the full load, and while the uploads arrive, at most 3 × its
+p50 for a user alone; an upload's answer (p95) at most 3 × its answer alone. The
+absolute targets are printed too (no errors; p95 < 300 ms for each page and trend
+read; every upload analysed within 60 s of its acceptance), beside the time
+``pandas.read_csv`` takes for the benchmark file here, to place this machine
+against others. The load generator runs in this process on the same cores as the
+server and workers, so the figures include its share of the CPU. The exit code is
+0 for any completed run.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import random
 import signal
@@ -48,6 +59,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import httpx
+import pandas as pd
 import redis
 from sqlalchemy import func, select
 
@@ -87,6 +99,8 @@ UPLOAD_FORM = {"re_mm": "90", "r0_mm": "60", "limb": "left", "affected": "true"}
 UPLOAD_KIND = "POST /api/v1/visits/{id}/recordings"
 POLL_KIND = "GET /api/v1/analysis-runs/{id}"
 PAGE_SIZE = 50
+# Under load a route may take this many times its single-user p50 (p95 against p50).
+TARGET_RATIO = 3.0
 
 
 @dataclass(frozen=True)
@@ -202,6 +216,82 @@ def warm_up(client: httpx.Client, patient_ids: list[int], rounds: int = 4) -> No
     for _ in range(rounds * SERVER_WORKERS):
         for read in READS:
             client.get(read.url(patient_ids, rng)).raise_for_status()
+
+
+@dataclass(frozen=True)
+class Alone:
+    """One route as a single user sees it, one request at a time."""
+
+    kind: str
+    count: int
+    errors: int
+    p50_ms: float
+    server_cpu_ms: float  # the server's CPU per request (its processes and file helpers)
+
+
+def alone_reads(
+    client: httpx.Client, patient_ids: list[int], server_cpu_s: Callable[[], float], requests: int
+) -> list[Alone]:
+    """Each read ``requests`` times in a row, with no one else on the server."""
+    rng, out = random.Random(1), []
+    for read in READS:
+        tally = Tally()
+        before = server_cpu_s()
+        for _ in range(requests):
+            timed(client, tally, read.kind, "GET", read.url(patient_ids, rng))
+        spent_ms = 1000 * (server_cpu_s() - before) / requests
+        times = tally.latencies_ms[read.kind]
+        out.append(
+            Alone(read.kind, requests, tally.error_count(), statistics.median(times), spent_ms)
+        )
+    return out
+
+
+def alone_uploads(
+    client: httpx.Client, visit_ids: list[int], data: bytes, server_cpu_s: Callable[[], float]
+) -> list[Alone]:
+    """Uploads one after another, each followed to its end, with no one else on the server;
+    the server's CPU counted apart for the upload's answer and for the polls."""
+    tally, upload_cpu_s, poll_cpu_s = Tally(), 0.0, 0.0
+    deadline = time.perf_counter() + PHASE_LIMIT_S
+    for visit_id in visit_ids:
+        before = server_cpu_s()
+        response = timed(
+            client, tally, UPLOAD_KIND, "POST", f"{API_PREFIX}/visits/{visit_id}/recordings",
+            files={"file": (f"visit-{visit_id}.csv", data, "text/csv")}, data=UPLOAD_FORM,
+        )  # fmt: skip
+        answered = server_cpu_s()
+        upload_cpu_s += answered - before
+        if response is not None:
+            follow_run(client, tally, response.json()["analysis_run_id"], deadline)
+            poll_cpu_s += server_cpu_s() - answered
+    uploads, polls = tally.latencies_ms[UPLOAD_KIND], tally.latencies_ms.get(POLL_KIND, [0.0])
+    return [
+        Alone(UPLOAD_KIND, len(uploads), tally.error_count(), statistics.median(uploads),
+              1000 * upload_cpu_s / len(uploads)),
+        Alone(POLL_KIND, len(polls), 0, statistics.median(polls), 1000 * poll_cpu_s / len(polls)),
+    ]  # fmt: skip
+
+
+def print_alone(alone: list[Alone]) -> None:
+    print("a single user, one request at a time:")
+    print(
+        f"{'request kind':<38}{'count':>7}{'errors':>7}{'p50 ms':>9}{'server CPU ms/request':>24}"
+    )
+    for route in alone:
+        print(f"{route.kind:<38}{route.count:>7}{route.errors:>7}{route.p50_ms:>9.1f}"
+              f"{route.server_cpu_ms:>24.1f}")  # fmt: skip
+
+
+def read_csv_ms(data: bytes, repeats: int = 5) -> float:
+    """The median time pandas.read_csv takes for the benchmark file: this machine's speed,
+    to compare with the machine of another run's absolute figures."""
+    spent = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        pd.read_csv(io.BytesIO(data))
+        spent.append(time.perf_counter() - started)
+    return 1000 * statistics.median(spent)
 
 
 def log_in(base_url: str, email: str) -> httpx.Client:
@@ -342,7 +432,7 @@ def q(values: list[float], p: int) -> float:
     return percentile(values, p) if len(values) > 1 else values[0]
 
 
-def print_latencies(tally: Tally, seconds: float) -> None:
+def print_latencies(tally: Tally, seconds: float) -> int:
     print(f"{'request kind':<38}{'count':>7}{'errors':>7}{'req/s':>8}"
           f"{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")  # fmt: skip
     errors_by_kind = Counter(key.split(": ", 1)[0] for key in tally.errors.elements())
@@ -353,15 +443,21 @@ def print_latencies(tally: Tally, seconds: float) -> None:
               f"{p50:>9.1f}{p95:>9.1f}{p99:>9.1f}")  # fmt: skip
     total = sum(len(times) for times in tally.latencies_ms.values())
     print(f"all requests: {total} in {seconds:.1f} s = {total / seconds:.1f} requests/s")
+    return total
+
+
+def by_phase(tally: Tally, kind: str, uploads_ended: float) -> tuple[list[float], list[float]]:
+    """A kind's latencies of the requests that ended while uploads ran, and after."""
+    times, ended = tally.latencies_ms.get(kind, []), tally.ended_at.get(kind, [])
+    during = [t for t, at in zip(times, ended, strict=True) if at <= uploads_ended]
+    after = [t for t, at in zip(times, ended, strict=True) if at > uploads_ended]
+    return during, after
 
 
 def print_phases(tally: Tally, uploads_ended: float) -> None:
     """The reads' p95 while uploads were being parsed and analysed, and after."""
     for read in READS:
-        times = tally.latencies_ms.get(read.kind, [])
-        ended = tally.ended_at.get(read.kind, [])
-        during = [t for t, at in zip(times, ended, strict=True) if at <= uploads_ended]
-        after = [t for t, at in zip(times, ended, strict=True) if at > uploads_ended]
+        during, after = by_phase(tally, read.kind, uploads_ended)
         p95_during = q(during, 95) if during else float("nan")
         p95_after = q(after, 95) if after else float("nan")
         print(f"{read.kind:<38} p95 while uploading {p95_during:7.0f} ms ({len(during)}), "
@@ -425,16 +521,42 @@ def print_cpu(cpu: list[float], seconds: float, phase: str = "") -> None:
 
 
 def verdict(name: str, met: bool, detail: str) -> bool:
-    print(f"{name:<52} {detail:<34} {'meets' if met else 'misses'}")
+    print(f"{name:<66} {detail:<34} {'meets' if met else 'misses'}")
+    return met
+
+
+def ratio_verdicts(tally: Tally, alone: dict[str, Alone], uploads_ended: float) -> list[bool]:
+    """Each page's p95 under the full load and while uploads arrive, and the upload's answer,
+    against the same route for a user alone in this run."""
+    met = []
+    for read in READS:
+        alone_ms = alone[read.kind].p50_ms
+        during, _ = by_phase(tally, read.kind, uploads_ended)
+        for phase, times in (("full load", tally.latencies_ms.get(read.kind, [])),
+                             ("upload phase", during)):  # fmt: skip
+            p95 = q(times, 95) if times else float("inf")
+            met.append(verdict(
+                f"{read.kind} p95, {phase} ≤ 3 × alone p50", p95 <= TARGET_RATIO * alone_ms,
+                f"{p95:.0f} ms = {p95 / alone_ms:.1f} × {alone_ms:.0f} ms",
+            ))  # fmt: skip
+    uploads, alone_ms = tally.latencies_ms.get(UPLOAD_KIND, []), alone[UPLOAD_KIND].p50_ms
+    p95 = q(uploads, 95) if uploads else float("inf")
+    met.append(verdict(
+        "upload answer p95, under load ≤ 3 × alone", p95 <= TARGET_RATIO * alone_ms,
+        f"{p95:.0f} ms = {p95 / alone_ms:.1f} × {alone_ms:.0f} ms",
+    ))  # fmt: skip
     return met
 
 
 def report(
     tally: Tally, seconds: float, outcomes: list[UploadOutcome], ledger: LedgerCheck,
-    upload_seconds: float, uploads_ended: float,
+    upload_seconds: float, uploads_ended: float, alone: dict[str, Alone], csv_ms: float,
+    server_cpu_s: float,
 ) -> None:  # fmt: skip
     print()
-    print_latencies(tally, seconds)
+    total = print_latencies(tally, seconds)
+    print(f"server CPU per request under the full load, all routes together: "
+          f"{1000 * server_cpu_s / max(total, 1):.1f} ms")  # fmt: skip
     print_phases(tally, uploads_ended)
     succeeded = [o for o in outcomes if o.status == "succeeded"]
     print(f"uploads: {ledger.accepted} accepted, {len(succeeded)} seen succeeded by their "
@@ -457,6 +579,11 @@ def report(
         for error, count in tally.errors.most_common(10):
             print(f"  {count:>5} × {error}")
     print()
+    print("ratios to a user alone, in this run:")
+    ratios = ratio_verdicts(tally, alone, uploads_ended)
+    print()
+    print(f"absolute targets; here pandas.read_csv of the benchmark file takes {csv_ms:.0f} ms "
+          "(23–32 ms where the absolute targets were first met):")  # fmt: skip
     met = [
         verdict("no errors", tally.error_count() == 0, f"{tally.error_count()} errors"),
     ]
@@ -481,10 +608,10 @@ def report(
     )
     met.append(verdict("nothing lost or left pending", nothing_lost,
                        f"{ledger.with_one_run}/{ledger.accepted} one run"))  # fmt: skip
-    missed = len(met) - sum(met)
-    print(
-        f"verdict: {'all targets met' if not missed else f'{missed} of {len(met)} targets missed'}"
-    )
+    for name, verdicts in (("ratio", ratios), ("absolute", met)):
+        missed = len(verdicts) - sum(verdicts)
+        print(f"verdict, {name} targets: "
+              f"{'all met' if not missed else f'{missed} of {len(verdicts)} missed'}")  # fmt: skip
 
 
 def print_log_problems(log_dir: Path, limit: int = 40) -> None:
@@ -522,7 +649,10 @@ def run(database_url: str, args: argparse.Namespace) -> None:
           f"in {time.perf_counter() - start:.1f} s")  # fmt: skip
     clinic = seeded_clinic(database_url, seeded.patient_ids)
     # Every upload to a visit of its own, each visit of a different patient.
-    visits = random.Random(3).sample(clinic.visit_ids, args.clinicians * args.uploads_each)
+    picked = random.Random(3).sample(
+        clinic.visit_ids, args.clinicians * args.uploads_each + args.alone_uploads
+    )
+    visits, alone_visits = picked[args.alone_uploads :], picked[: args.alone_uploads]
     clinicians = [
         add_user(database_url, (Role.CLINICIAN,), label=f"load-clinician-{n}")
         for n in range(args.clinicians)
@@ -531,7 +661,9 @@ def run(database_url: str, args: argparse.Namespace) -> None:
         add_user(database_url, (Role.CLINICIAN,), label=f"load-reader-{n}")
         for n in range(args.readers)
     ]
+    alone_user = add_user(database_url, (Role.CLINICIAN,), label="load-alone")
     data = synthetic_csv(FIFTEEN_MINUTES)
+    csv_ms = read_csv_ms(data)
     with tempfile.TemporaryDirectory() as data_dir:
         env = service_env(database_url, data_dir, f"load-{uuid.uuid4().hex[:8]}-")
         logs = Path(data_dir)
@@ -548,6 +680,14 @@ def run(database_url: str, args: argparse.Namespace) -> None:
             uploader_clients = [log_in(base, user.email) for user in clinicians]
             reader_clients = [log_in(base, user.email) for user in readers]
             warm_up(reader_clients[0], seeded.patient_ids)
+            with log_in(base, alone_user.email) as client:
+
+                def server_cpu_s() -> float:
+                    return group_cpu_s(server_pgid)
+
+                alone = alone_reads(client, seeded.patient_ids, server_cpu_s, args.alone_requests)
+                alone += alone_uploads(client, alone_visits, data, server_cpu_s)
+            print_alone(alone)
             meter = CpuMeter(server_pgid, worker_pgids)
             cpu_before = meter.read()
             began = time.perf_counter()
@@ -600,7 +740,10 @@ def run(database_url: str, args: argparse.Namespace) -> None:
         )
         print_cpu(cpu, seconds)
         print_cpu(cpu_uploading, upload_seconds, "while uploading")
-        report(tally, seconds, outcomes, ledger, upload_seconds, began + upload_seconds)
+        report(
+            tally, seconds, outcomes, ledger, upload_seconds, began + upload_seconds,
+            {route.kind: route for route in alone}, csv_ms, cpu[0],
+        )  # fmt: skip
         if tally.errors:
             print_log_problems(logs)
 
@@ -612,6 +755,8 @@ def main() -> None:
     parser.add_argument("--readers", type=int, default=50)
     parser.add_argument("--read-seconds", type=float, default=60.0)
     parser.add_argument("--think-s", type=float, default=1.0, help="a reader's pause per request")
+    parser.add_argument("--alone-requests", type=int, default=20, help="per page, a user alone")
+    parser.add_argument("--alone-uploads", type=int, default=3, help="by a user alone")
     args = parser.parse_args()
     for reason in (ensure_postgres(), ensure_redis()):
         if reason is not None:
