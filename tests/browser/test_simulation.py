@@ -86,9 +86,35 @@ def test_a_clinician_checks_and_calibrates_an_analysis(page, live_server, tmp_pa
     section.screenshot(path=str(ARTIFACTS / "simulation-section-768.png"))
     at_width(page, 1280)
 
+    # The calibration becomes the patient's value only when the clinician says so, with a reason.
+    reported = page.locator("#reported")
+    assert "standard values of run" in reported.locator("[data-reported-source]").inner_text()
+    choose = reported.locator("form.reported-form").filter(
+        has=page.get_by_role(
+            "button", name=f"Report the calibrated values of calibration {calibration['id']}"
+        )
+    )
+    choose.get_by_label("Reason").fill("skin stiffness measured; model-corrected values wanted")
+    choose.get_by_role("button").click()
+    page.wait_for_selector("[data-reported-source='calibrated']")
+    said = reported.locator("[data-reported-source]").inner_text()
+    assert f"calibrated values of calibration {calibration['id']}" in said
+    assert "skin stiffness measured; model-corrected values wanted" in said
+    recording_id = run["recording_id"]
+    api = page.request.get(f"/api/v1/recordings/{recording_id}").json()["reported"]
+    assert api["source"] == "calibrated" and api["simulation_run_id"] == calibration["id"]
+    assert api["mu_kpa"] == calibration["mu_calibrated_kpa"]
+    screenshot(page, "reported-calibrated-1280")
+
     patient_link = page.locator(".breadcrumbs a[href^='/patients/']").last
     patient_link.click()
     page.wait_for_selector("[data-figure='fig-trend-mu'] .main-svg")
+    patient_path = page.url.split("#")[0].removeprefix(live_server.base_url)
+    trend = page.request.get(f"/api/v1{patient_path}/trend").json()
+    points = [p for v in trend["visits"] for p in v["limbs"] if p["recording_id"] == recording_id]
+    assert [(p["source"], p["mu_kpa"]) for p in points] == [
+        ("calibrated", calibration["mu_calibrated_kpa"])
+    ]
     chart = page.locator("[data-figure='fig-trend-mu']")
     assert "absent from that view" in page.locator("#h-trends + *").locator("..").inner_text()
     chart.locator(".updatemenu-button", has_text="Calibrated values").click()
