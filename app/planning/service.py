@@ -20,13 +20,13 @@ from app.audit.service import record_event
 from app.core.errors import NotFoundError, UnprocessableError
 from app.identity.models import User
 from app.jobs.lifecycle import RunLifecycle
-from app.jobs.models import RunStatus
 from app.patients.service import get_patient
 from app.planning.models import TreatmentPlan
 from app.planning.schemas import PlanCreate
 from app.recordings.models import Recording
 from app.recordings.parameters import AnalysisParameters
-from app.simulations.models import SimulationKind, SimulationRun
+from app.simulations.models import SimulationRun
+from app.simulations.reporting import newest_calibration
 from app.visits.models import Visit
 from simulator.version import __version__
 
@@ -54,20 +54,6 @@ def reported_analysis(session: Session, patient_id: int, leg: str) -> AnalysisRu
     return run
 
 
-def _calibration(session: Session, run: AnalysisRun) -> SimulationRun | None:
-    return session.scalars(
-        select(SimulationRun)
-        .where(
-            SimulationRun.analysis_run_id == run.id,
-            SimulationRun.kind == SimulationKind.CALIBRATION.value,
-            SimulationRun.status == RunStatus.SUCCEEDED.value,
-            SimulationRun.k_calibrated_m2.is_not(None),
-        )
-        .order_by(SimulationRun.id.desc())
-        .limit(1)
-    ).first()
-
-
 def _reported_calibration(session: Session, run: AnalysisRun) -> SimulationRun | None:
     """The calibration whose values the run's recording reports, if the clinician chose one
     of this run's; None where the recording reports standard values."""
@@ -93,7 +79,7 @@ def tissue_values(session: Session, run: AnalysisRun, choice: str) -> dict[str, 
     chose, else the run's own). The geometry is the run's own."""
     calibration = {
         "standard": lambda: None,
-        "calibrated": lambda: _calibration(session, run),
+        "calibrated": lambda: newest_calibration(session, run),
         "reported": lambda: _reported_calibration(session, run),
     }[choice]()
     if choice == "calibrated" and calibration is None:

@@ -107,6 +107,19 @@ SOURCE_SYMBOLS = {"standard": "circle", "calibrated": "diamond"}
 DAY_MS = 86_400_000
 
 
+def error_bars(plus: object, minus: object, colour: str) -> dict[str, object]:
+    """Plotly's asymmetric error bars, drawn alike on every trend and ratio chart."""
+    return {
+        "type": "data",
+        "symmetric": False,
+        "array": plus,
+        "arrayminus": minus,
+        "color": colour,
+        "thickness": 1.5,
+        "width": 6,
+    }
+
+
 def local_moment(visit: TrendVisit) -> str:
     """The visit's wall-clock time as plotly reads a date axis value."""
     return _local(visit).strftime("%Y-%m-%d %H:%M")
@@ -232,15 +245,7 @@ def _limb_traces(visits: list[TrendVisit], limb: str, quantity: Quantity) -> lis
                 for _, point in measured
             ],
         },
-        "error_y": {
-            "type": "data",
-            "symmetric": False,
-            "array": plus,
-            "arrayminus": minus,
-            "color": colour,
-            "thickness": 1.5,
-            "width": 6,
-        },
+        "error_y": error_bars(plus, minus, colour),
         "hovertext": texts,
         "hoverinfo": "text",
         "visible": quantity.view == "standard",
@@ -516,15 +521,7 @@ def ratio_figure(trend: TrendRead) -> dict[str, Any] | None:
                 "y": y,
                 "line": {"color": colour, "width": 2},
                 "marker": {"color": colour, "size": 9},
-                "error_y": {
-                    "type": "data",
-                    "symmetric": False,
-                    "array": plus,
-                    "arrayminus": minus,
-                    "color": colour,
-                    "thickness": 1.5,
-                    "width": 6,
-                },
+                "error_y": error_bars(plus, minus, colour),
                 "hovertext": texts,
                 "hoverinfo": "text",
                 "meta": {"role": f"{symbol} ratio"},
