@@ -56,6 +56,18 @@ class CohortFilter:
     stage: str | None = None
     all_runs: bool = False
 
+    def narrow(self, query: Select[*tuple[Any, ...]]) -> Select[*tuple[Any, ...]]:
+        """``query`` (which joins Visit and Patient) kept to the visits and patients asked for."""
+        if self.visit_from is not None:
+            query = query.where(Visit.visit_at >= self.visit_from)
+        if self.visit_to is not None:
+            query = query.where(Visit.visit_at <= self.visit_to)
+        if self.diagnosis is not None:
+            query = query.where(Patient.diagnosis == self.diagnosis)
+        if self.stage is not None:
+            query = query.where(Patient.stage == self.stage)
+        return query
+
 
 def cohort_query(filters: CohortFilter) -> Select[*tuple[Any, ...]]:
     """The export's rows; the patient's identifying fields are never selected."""
@@ -81,15 +93,9 @@ def cohort_query(filters: CohortFilter) -> Select[*tuple[Any, ...]]:
     )
     if not filters.all_runs:
         query = query.where(AnalysisRun.id == reported_run_id(AnalysisRun.recording_id))
-    if filters.visit_from is not None:
-        query = query.where(Visit.visit_at >= filters.visit_from)
-    if filters.visit_to is not None:
-        query = query.where(Visit.visit_at <= filters.visit_to)
-    if filters.diagnosis is not None:
-        query = query.where(Patient.diagnosis == filters.diagnosis)
-    if filters.stage is not None:
-        query = query.where(Patient.stage == filters.stage)
-    return query.order_by(Patient.study_code, Visit.visit_at, Recording.id, AnalysisRun.id)
+    return filters.narrow(query).order_by(
+        Patient.study_code, Visit.visit_at, Recording.id, AnalysisRun.id
+    )
 
 
 def audit_export(*, session: Session, user: Actor, detail: str) -> None:

@@ -19,7 +19,12 @@ from sqlalchemy import Select, select
 from sqlalchemy.orm import Session
 
 from app.analysis.models import AnalysisRun
-from app.analysis.reported import reported_run_id
+from app.analysis.reported import (
+    REPORTED_CHOICE,
+    current_choice,
+    reported_headline_columns,
+    reported_run_id,
+)
 from app.core.units import SECONDS_PER_DAY
 from app.exports.cohort import CohortFilter, csv_text
 from app.exports.sql import safe_text
@@ -178,28 +183,17 @@ def _query(filters: CohortFilter) -> Select[*tuple[Any, ...]]:
             Recording.limb,
             Recording.affected,
             AnalysisRun.id.label("run_id"),
-            AnalysisRun.mu_kpa,
-            AnalysisRun.mu_ci95_low_kpa,
-            AnalysisRun.mu_ci95_high_kpa,
-            AnalysisRun.k_m2,
-            AnalysisRun.k_ci95_low_m2,
-            AnalysisRun.k_ci95_high_m2,
-            AnalysisRun.k_status,
+            # The reported values: a calibration's where a clinician chose one.
+            *reported_headline_columns(AnalysisRun.__table__),
             safe_text(AnalysisRun.estimator_version).label("version"),
         )
         .select_from(Recording)
         .join(Visit, Visit.id == Recording.visit_id)
         .join(Patient, Patient.id == Visit.patient_id)
         .join(AnalysisRun, AnalysisRun.id == reported_run_id(Recording.id))
+        .outerjoin(REPORTED_CHOICE, current_choice(Recording.id))
     )
-    if filters.visit_from is not None:
-        query = query.where(Visit.visit_at >= filters.visit_from)
-    if filters.visit_to is not None:
-        query = query.where(Visit.visit_at <= filters.visit_to)
-    if filters.diagnosis is not None:
-        query = query.where(Patient.diagnosis == filters.diagnosis)
-    if filters.stage is not None:
-        query = query.where(Patient.stage == filters.stage)
+    query = filters.narrow(query)
     # The latest recording of a leg at a visit stands for it (as in the trend).
     return query.order_by(Patient.study_code, Visit.visit_at, Visit.id, Recording.id)
 

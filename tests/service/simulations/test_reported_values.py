@@ -167,6 +167,13 @@ def test_a_calibration_reported_is_the_trends_and_the_exports_and_the_plans_valu
     assert row["reported"] == "calibrated" and int(row["simulation_run_id"]) == calibration_id
     assert float(row["mu_kpa"]) == upload["mu_kpa"]  # the standard column stays beside it
     assert float(row["mu_calibrated_kpa"]) == calibration.mu_calibrated_kpa
+    redcap = clinic.client.get(f"{API_PREFIX}/exports/redcap.csv", headers=clinic.headers("admin"))
+    (event,) = [
+        r
+        for r in csv.DictReader(io.StringIO(redcap.text))
+        if r["record_id"] == clinic.patient.study_code
+    ]
+    assert float(event["left_mu_kpa"]) == pytest.approx(calibration.mu_calibrated_kpa)
     tissue = planned_tissue(clinic, upload["id"])  # a plan rests on what is reported
     pdf = clinic.client.get(
         f"{API_PREFIX}/recordings/{upload['recording_id']}/report.pdf", headers=clinic.headers()
