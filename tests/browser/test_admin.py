@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 import sqlite3
 import time
 import uuid
@@ -152,8 +153,11 @@ def test_the_audit_log_filters_by_patient(page, live_server: LiveServer) -> None
     page.get_by_role("button", name="Filter").click()
     page.wait_for_url("**/admin/audit?**")
     rows = page.locator("table.audit tbody tr").all_inner_texts()
-    # Created here; the patient list seen at log-in may have logged a view of it too.
-    assert rows and all(patient.study_code in row for row in rows)
+    # Created here; the patient list seen at log-in may have logged a view of it too: one
+    # row per list view, naming each patient shown by id.
+    assert rows and all(
+        patient.study_code in row or re.search(rf"#{patient.id}\b", row) for row in rows
+    )
     assert "create" in rows[-1]
     assert other.study_code not in page.locator("main").inner_text()
     assert patient.name not in page.content()  # redacted for an admin without a clinical role
