@@ -84,8 +84,11 @@ def test_the_runtime_role_may_read_and_add_audit_rows_and_nothing_more(
         record_event(session, actor=None, action="view", entity_type="patient", entity_id=1)
         session.commit()
     run(role_db.runtime_url, "SELECT count(*) FROM audit_event")
-    run(role_db.runtime_url, "INSERT INTO user_account (email, name, is_active, password_hash, "
-        "failed_login_count, created_at) VALUES ('a@b.c', 'A', true, 'x', 0, now())")  # fmt: skip
+    run(
+        role_db.runtime_url,
+        "INSERT INTO user_account (email, name, is_active, password_hash, "
+        "password_must_change, created_at) VALUES ('a@b.c', 'A', true, 'x', false, now())",
+    )
     for statement in (
         "UPDATE audit_event SET detail = 'x'",
         "DELETE FROM audit_event",
