@@ -34,6 +34,7 @@ from tests.service.conftest import (
     sqlite_url,
 )
 from tests.service.worker_process import WorkerProcess
+from tests.support.keys import TEST_SECRET_KEY
 from tests.support.services import require
 
 __all__ = [
@@ -134,6 +135,8 @@ def service_env(
         "CHAMBERLAB_REDIS_URL": private_redis.url(),
         "CHAMBERLAB_DATA_DIR": str(tmp_path / "data"),
         "CHAMBERLAB_QUEUE_PREFIX": prefix,
+        # A shared database refuses the embedded secret; a scenario may name its own.
+        "CHAMBERLAB_SECRET_KEY": TEST_SECRET_KEY,
         **job_settings,
     }
 
