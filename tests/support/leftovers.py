@@ -39,6 +39,8 @@ def marked_processes(mark: str) -> dict[int, str]:
     for proc in Path("/proc").iterdir():
         if not proc.name.isdigit() or int(proc.name) == os.getpid():
             continue
+        if _is_own_resource_tracker(int(proc.name)):
+            continue
         if _alive_with(entry, int(proc.name)):
             try:
                 command = proc.joinpath("cmdline").read_bytes().replace(b"\0", b" ")
@@ -46,6 +48,19 @@ def marked_processes(mark: str) -> dict[int, str]:
                 continue
             found[int(proc.name)] = command.decode(errors="replace").strip()
     return found
+
+
+def _is_own_resource_tracker(pid: int) -> bool:
+    """multiprocessing's resource tracker of this very process: it ends when this one does
+    (it waits for its parent's pipe to close), so it cannot outlive the run."""
+    fields = _stat_fields(pid)
+    if fields is None or int(fields[1]) != os.getpid():
+        return False
+    try:
+        command = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return b"multiprocessing.resource_tracker" in command
 
 
 def survivors(mark: str, settle_s: float = SETTLE_S) -> dict[int, str]:
