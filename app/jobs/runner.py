@@ -22,6 +22,7 @@ import sqlalchemy.exc
 from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy.orm import Session
 
+from app.jobs.deferred_stop import stop_deferred
 from app.jobs.heartbeat import Heartbeat
 from app.jobs.kind import JobContext, JobKind, Progress
 
@@ -85,7 +86,11 @@ def run_claimed(kind: JobKind, row_id: int, context: JobContext) -> str | None:
         with heartbeat:
             result = kind.compute(row_id, context, progress_writer(context, progress, label))
             what = f"storing the result of {label}"
-            stored = _write(context, what, kind.record_success, row_id, attempt, result)
+            # A stop arriving now waits until the stored result is also reported.
+            with stop_deferred():
+                stored = _write(context, what, kind.record_success, row_id, attempt, result)
+                if stored:
+                    log.info("%s succeeded (attempt %s)", label, attempt)
     except kind.final_errors as error:
         return fail(str(error))
     except SoftTimeLimitExceeded:
@@ -103,10 +108,7 @@ def run_claimed(kind: JobKind, row_id: int, context: JobContext) -> str | None:
         return fail(
             f"internal error while {kind.activity} or storing the result ({type(error).__name__})"
         )
-    if stored:
-        log.info("%s succeeded (attempt %s)", label, attempt)
-        return "succeeded"
-    return None
+    return "succeeded" if stored else None
 
 
 def shutdown_signal(error: BaseException) -> BaseException | None:

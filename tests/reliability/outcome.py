@@ -75,7 +75,8 @@ def assert_every_accepted_upload_analysed_once(
         assert run.result == expected_result(accepted_ids[run.recording_id].data), run.id
 
     stored = results_stored_per_run(worker_logs)
-    assert {run_id: stored[run_id] for run_id in settled.runs} == dict.fromkeys(settled.runs, 1)
+    not_once = {run_id: stored[run_id] for run_id in settled.runs if stored[run_id] != 1}
+    assert not not_once, f"results stored (per the worker logs) other than once: {not_once}"
 
     store = RawFileStore(data_dir)
     files = {path.name for path in store.root.iterdir()} if store.root.is_dir() else set()
