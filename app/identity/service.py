@@ -5,7 +5,9 @@ Two rules keep the pseudonymity meant for admins:
 - a password an admin sets (at creation or a reset) is temporary: the user must change it at
   the next log-in (``password_must_change``), so the admin's knowledge of it lapses;
 - a clinical role (clinician, therapist) an admin gives is only proposed, and held once a
-  clinician other than the proposer and the account confirms it.
+  clinician other than the proposer and the account confirms it;
+- a reset of someone else's password turns their clinical roles back into such proposals, or
+  the admin could sign in with the password set and read names as a clinician.
 
 The bootstrap exception: ``chamberlab create-user`` (no acting user) grants clinical roles at
 once while the database has no active clinician yet, so that the first clinician exists.
@@ -85,6 +87,19 @@ def _propose(user: User, wanted: set[Role], proposer: User | None) -> None:
     ]
 
 
+def _suspend_clinical_roles(user: User, resetter: User) -> None:
+    """Turn the clinical roles held into proposals again after another's password reset.
+
+    Whoever set the password could sign in with it, replace it as the forced change asks,
+    and read names as the clinician; so the roles wait, as any admin's proposal does, for a
+    clinician other than the resetter and the account. (Should no such clinician remain,
+    ``chamberlab create-user`` grants a new one at once, see the bootstrap exception.)
+    """
+    wanted = user.roles | user.proposed_roles
+    user.roles = user.roles - CLINICAL_ROLES
+    _propose(user, wanted, resetter)
+
+
 def create_user(*, session: Session, data: UserCreate, actor: User | None) -> User:
     """A new account. Created by an admin (``actor``), its password is temporary and its
     clinical roles are proposals; from the command line (no actor) neither, see above."""
@@ -141,6 +156,8 @@ def update_user(*, session: Session, user_id: int, data: UserUpdate, actor: User
         user.password_hash = hash_password(data.password)
         # An admin's password is a temporary one, even for the admin's own account.
         user.password_must_change = True
+        if user.id != actor.id:
+            _suspend_clinical_roles(user, actor)
     if data.password is not None or data.is_active is False:
         revoke_all_sessions(session=session, user_id=user.id)
     password = PASSWORD_KEPT if data.password is None else PASSWORD_CHANGED

@@ -153,6 +153,47 @@ def test_a_password_reset_ends_old_sessions_and_is_temporary(
     assert refused.json()["code"] == "password_change_required"
 
 
+def test_a_reset_clinicians_roles_wait_again_for_another_clinician(
+    pg_client: TestClient, accounts: dict[str, Account], postgres_url: str
+) -> None:
+    """An admin who resets a clinician's password cannot sign in as them and read names."""
+    created = create(pg_client, accounts["admin_clinician"], ["clinician"]).json()
+    confirm = f"{USERS}/{created['id']}/role-proposals/confirm"
+    assert pg_client.post(confirm, headers=accounts["clinician"].headers).status_code == 200
+    token = login(pg_client, created["email"], FIRST).json()["token"]
+    pg_client.post(
+        PASSWORD, json={"current_password": FIRST, "new_password": OWN}, headers=bearer(token)
+    )
+    token = login(pg_client, created["email"], OWN).json()["token"]
+    assert pg_client.get("/api/v1/patients", headers=bearer(token)).status_code == 200
+
+    admin = accounts["admin"]
+    reset = pg_client.patch(
+        f"{USERS}/{created['id']}", json={"password": SECOND}, headers=admin.headers
+    )
+    assert reset.json()["roles"] == [] and reset.json()["proposed_roles"] == ["clinician"]
+    # The admin signs in with the password set and replaces it, as the forced change asks.
+    as_them = login(pg_client, created["email"], SECOND).json()["token"]
+    replaced = pg_client.post(
+        PASSWORD, json={"current_password": SECOND, "new_password": OWN + "x"},
+        headers=bearer(as_them),
+    )  # fmt: skip
+    assert replaced.status_code == 204
+    assert pg_client.get("/api/v1/patients", headers=bearer(as_them)).status_code == 403
+    # Neither the resetter nor the account may restore the role; another clinician may.
+    assert pg_client.post(confirm, headers=admin.headers).status_code == 403
+    assert pg_client.post(confirm, headers=bearer(as_them)).status_code == 403
+    assert pg_client.post(confirm, headers=accounts["clinician"].headers).status_code == 200
+    assert pg_client.get("/api/v1/patients", headers=bearer(as_them)).status_code == 200
+    reset_event = next(
+        event
+        for event in user_events(postgres_url, created["id"])
+        if event.actor_id == admin.user.id and event.action == "update"
+    )
+    assert reset_event.old["roles"] == ["clinician"] and reset_event.new["roles"] == []
+    assert reset_event.new["proposed_roles"] == ["clinician"]
+
+
 def test_users_change_their_own_password_and_their_other_sessions_end(
     pg_client: TestClient, accounts: dict[str, Account]
 ) -> None:

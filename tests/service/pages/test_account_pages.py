@@ -79,6 +79,14 @@ def test_a_temporary_password_leads_every_page_to_the_password_change(
         follow_redirects=False,
     )
     assert changed.status_code == 303 and changed.headers["location"] == "/patients"
+    # The reset suspended the clinical role: it waits for a clinician, not the admin.
+    assert client.get("/patients").status_code == 403
+    assert "waiting for a clinician's confirmation:\n  therapist" in client.get("/account").text
+    clinician = make_client(sqlite_url)
+    log_in(clinician, add_user(sqlite_url, (Role.CLINICIAN,), label="colleague").email)
+    user_id = client.get("/api/v1/auth/me").json()["id"]
+    confirmed = clinician.post(f"/api/v1/users/{user_id}/role-proposals/confirm")
+    assert confirmed.status_code == 200
     assert client.get("/patients").status_code == 200
 
 
