@@ -97,7 +97,7 @@ def _suspend_clinical_roles(user: User, resetter: User) -> None:
     """
     wanted = user.roles | user.proposed_roles
     user.roles = user.roles - CLINICAL_ROLES
-    _propose(user, wanted, resetter)
+    _propose(user, set(wanted), resetter)
 
 
 def create_user(*, session: Session, data: UserCreate, actor: User | None) -> User:
