@@ -71,7 +71,7 @@ def main() -> None:
     trail = type(patients_service.TRAIL)
     as_served = trail.viewed_all
 
-    def row_per_patient(self: Any, session: Any, actor: Any, records: Any) -> None:
+    def row_per_patient(self: Any, session: Any, actor: Any, records: Any, **_: Any) -> None:
         shown = [(record.id, self.patient_of(record)) for record in records]
         record_views(session, actor=actor, entity_type=self.entity_type, shown=shown)
 

@@ -48,7 +48,11 @@ CONTENT_COLUMNS = (
     "old",
     "new",
     "detail",
+    "query",
 )
+# Columns added after the chain began: a row's digest covers them only where they hold a
+# value, so that the rows written before them keep their digests.
+LATER_COLUMNS = frozenset({"query"})
 
 _keys: dict[str, bytes] = {}
 
@@ -106,8 +110,13 @@ def _json_content(value: Any) -> Any:
 
 
 def canonical_content(row: Mapping[str, Any]) -> str:
-    """The row's content as the digest sees it: one JSON text, keys sorted, times in UTC."""
-    values = {name: _json_content(row.get(name)) for name in CONTENT_COLUMNS}
+    """The row's content as the digest sees it: one JSON text, keys sorted, times in UTC;
+    a later column (``LATER_COLUMNS``) only where it is not NULL."""
+    values = {
+        name: _json_content(row.get(name))
+        for name in CONTENT_COLUMNS
+        if name not in LATER_COLUMNS or row.get(name) is not None
+    }
     return json.dumps(values, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
 
 

@@ -45,6 +45,9 @@ class AuditEvent(Base):
     old: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     new: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     detail: Mapped[str | None] = mapped_column(Text)
+    # The query parameters of a read, as stored: identifying values only as a redaction
+    # marker (app/audit/service.py: AuditedQuery). None where the read took none.
+    query: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     # HMAC-SHA256 (hex) of the previous row's digest and this row's content. Empty only on
     # rows written before the chain began.
     prev_digest: Mapped[str | None] = mapped_column(String(64))

@@ -19,3 +19,5 @@ class AuditEventRead(ReadSchema):
     old: dict[str, Any] | None
     new: dict[str, Any] | None
     detail: str | None
+    # A read's query parameters; identifying values were stored only redacted.
+    query: dict[str, Any] | None = None

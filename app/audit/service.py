@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from datetime import date, datetime
 from decimal import Decimal
 from enum import Enum
@@ -38,6 +39,35 @@ def json_value(value: Any) -> Any:
     return value
 
 
+def redaction_marker(value: Any) -> str:
+    """What the audit trail keeps of an identifying value: its length, never its text."""
+    return f"[redacted: {len(str(value))} characters]"
+
+
+@dataclass(frozen=True)
+class AuditedQuery:
+    """The query parameters of a read, as its audit row stores them.
+
+    Only the parameters named ``readable`` (sort, page, a choice from a fixed list) are
+    kept as given; every other one, a search term above all, is stored only as
+    ``redaction_marker``: audit rows can never be changed or removed, so a name written
+    into one would outlive the patient's removal and could not be taken back. Parameters
+    not given (None) are left out.
+    """
+
+    values: Mapping[str, Any]
+    readable: Collection[str] = field(default_factory=frozenset)
+
+    def stored(self) -> dict[str, Any] | None:
+        """The row's ``query``: readable values as JSON, the others redacted; None if empty."""
+        kept = {
+            name: json_value(value) if name in self.readable else redaction_marker(value)
+            for name, value in self.values.items()
+            if value is not None
+        }
+        return kept or None
+
+
 def record_event(
     session: Session,
     *,
@@ -49,6 +79,7 @@ def record_event(
     old: dict[str, Any] | None = None,
     new: dict[str, Any] | None = None,
     detail: str | None = None,
+    query: AuditedQuery | None = None,
 ) -> AuditEvent:
     """Add an audit row to the caller's transaction, so that it lands with the change."""
     event = AuditEvent(
@@ -60,6 +91,7 @@ def record_event(
         old=json_value(old) if old is not None else None,
         new=json_value(new) if new is not None else None,
         detail=detail,
+        query=query.stored() if query is not None else None,
     )
     session.add(event)
     return event
@@ -74,10 +106,11 @@ def record_read(
     filters: Iterable[str] = (),
     patient_id: int | None = None,
     action: str = "view",
+    query: AuditedQuery | None = None,
 ) -> AuditEvent:
     """One row for a read of a list that is not patient records (the audit log, the users)
-    or for a refused request: the route and the names of the filters used, never their
-    values (a search term may be a name)."""
+    or for a refused request: the route and the names of the filters used in its detail;
+    their values only in ``query``, redacted where they may identify."""
     used = sorted(filters)
     detail = route + (f" filtered by {', '.join(used)}" if used else "")
     return record_event(
@@ -88,6 +121,7 @@ def record_read(
         entity_id=None,
         patient_id=patient_id,
         detail=detail,
+        query=query,
     )
 
 
@@ -138,6 +172,7 @@ def record_list_view(
     entity_type: str,
     patient_ids: Sequence[int],
     label: str = "list",
+    query: AuditedQuery | None = None,
 ) -> AuditEvent:
     """One "view" row for a list of several patients' records, naming them all in its
     detail: a row per patient shown cost a quarter of the list page."""
@@ -148,6 +183,7 @@ def record_list_view(
         entity_type=entity_type,
         entity_id=None,
         detail=list_view_detail(label, entity_type, patient_ids),
+        query=query,
     )
 
 

@@ -9,7 +9,7 @@ from typing import Any, TypeVar
 from sqlalchemy.orm import Session
 
 from app.audit.models import AuditEvent
-from app.audit.service import Actor, changes, record_event, record_list_view
+from app.audit.service import Actor, AuditedQuery, changes, record_event, record_list_view
 
 RecordT = TypeVar("RecordT")
 
@@ -56,14 +56,23 @@ class Trail:
     ) -> AuditEvent:
         return self._record(session, actor, "view", record, detail=detail)
 
-    def viewed_all(self, session: Session, actor: Actor, records: Iterable[Any]) -> AuditEvent:
-        """One "view" row for the rows of a list, naming the patient of each."""
+    def viewed_all(
+        self,
+        session: Session,
+        actor: Actor,
+        records: Iterable[Any],
+        *,
+        query: AuditedQuery | None = None,
+    ) -> AuditEvent:
+        """One "view" row for the rows of a list, naming the patient of each, with the
+        list's query parameters."""
         shown = [self.patient_of(record) for record in records]
         return record_list_view(
             session,
             actor=actor,
             entity_type=self.entity_type,
             patient_ids=[patient_id for patient_id in shown if patient_id is not None],
+            query=query,
         )
 
     def view(self, session: Session, actor: Actor, record: RecordT) -> RecordT:
@@ -72,8 +81,16 @@ class Trail:
         session.commit()
         return record
 
-    def listed(self, session: Session, actor: Actor, *, patient_id: int, detail: str) -> AuditEvent:
-        """One row for a list of a patient's records of this type."""
+    def listed(
+        self,
+        session: Session,
+        actor: Actor,
+        *,
+        patient_id: int,
+        detail: str,
+        query: AuditedQuery | None = None,
+    ) -> AuditEvent:
+        """One row for a list of a patient's records of this type, with its query parameters."""
         return record_event(
             session,
             actor=actor,
@@ -82,6 +99,7 @@ class Trail:
             entity_id=None,
             patient_id=patient_id,
             detail=detail,
+            query=query,
         )
 
     def changed(

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query
 
 from app.audit.models import ACTIONS
 from app.audit.schemas import AuditEventRead
-from app.audit.service import audit_query, list_events, record_read
+from app.audit.service import AuditedQuery, audit_query, list_events, record_read
 from app.audit_log.redaction import audit_event_out
 from app.core.deps import SessionDep
 from app.core.schemas import MAX_ID, Page, Text, Timestamp
@@ -18,6 +18,11 @@ router = APIRouter(prefix="/audit-events", tags=["audit"])
 
 Action = Literal[ACTIONS]  # type: ignore[valid-type]
 OptionalId = Annotated[int | None, Query(ge=1, le=MAX_ID)]
+# Ids, a listed action, the window's bounds and paging; the entity type is free text,
+# stored only redacted.
+READABLE_PARAMETERS = frozenset(
+    {"user_id", "patient_id", "action", "since", "until", "limit", "offset"}
+)
 
 
 @router.get("", response_model=Page[AuditEventRead])
@@ -47,7 +52,15 @@ def list_audit_events(
              "entity_type": entity_type, "since": since, "until": until}  # fmt: skip
     filters = [name for name, value in named.items() if value is not None]
     route = "GET /api/v1/audit-events"
-    record_read(session, actor=admin, entity_type="audit_log", route=route, filters=filters)
+    asked = AuditedQuery({**named, "limit": limit, "offset": offset}, READABLE_PARAMETERS)
+    record_read(
+        session,
+        actor=admin,
+        entity_type="audit_log",
+        route=route,
+        filters=filters,
+        query=asked,
+    )
     session.commit()
     items = [audit_event_out(event, reader_is_clinical=admin.is_clinical) for event in events]
     return Page[AuditEventRead](items=items, total=total, limit=limit, offset=offset)

@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session
 
 from app.audit.models import ACTIONS
 from app.audit.schemas import AuditEventRead
-from app.audit.service import audit_query, list_events, record_read
+from app.audit.service import AuditedQuery, audit_query, list_events, record_read
 from app.audit_log.redaction import audit_event_out
 from app.core.deps import SessionDep
 from app.core.units import MAX_UTC_OFFSET_MIN
@@ -29,6 +29,10 @@ PAGE_SIZE = 50
 MAX_USERS_LISTED = 1000
 MAX_VALUE_CHARS = 160
 FilterText = Annotated[str, Query(max_length=64)]
+# The form's fields an admin reads as typed in the audit log, where the page understood
+# them (a user and an action from the lists, the days); the patient field (free text,
+# where a name may be typed) is stored only redacted, as is any field the page refused.
+READABLE_FIELDS = frozenset({"user", "action", "since", "until", "page"})
 
 
 @dataclass(frozen=True)
@@ -161,8 +165,17 @@ def audit_page(
             rows.append(Row(shown, actor, codes.get(event.patient_id or 0), changes_of(shown)))
     kept = {key: value for key, value in values.items() if value}
     used = [key for key in kept if key not in ("tz", "page")]
+    # The browser's zone (tz) only changes how times are written: not a filter, not kept.
+    asked = AuditedQuery(
+        {**{key: kept[key] for key in used}, "page": page}, READABLE_FIELDS - set(filters.errors)
+    )
     record_read(
-        session, actor=admin, entity_type="audit_log", route="GET /admin/audit", filters=used
+        session,
+        actor=admin,
+        entity_type="audit_log",
+        route="GET /admin/audit",
+        filters=used,
+        query=asked,
     )
     session.commit()
     return render(

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import secrets
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from sqlalchemy import ColumnElement, Select, func, or_, select
 from sqlalchemy.orm import Session
 
+from app.audit.service import AuditedQuery
 from app.audit.trail import Trail
 from app.core.db import count_rows
 from app.core.errors import ConflictError
@@ -51,6 +52,18 @@ class PatientFilter:
     stage: str | None = None
     sex: str | None = None
     affected_side: str | None = None
+
+
+# What admins read of a list's parameters in the audit log: the choices from fixed lists
+# and the paging. The search term (a study code, name or hospital number) and the
+# diagnosis (free text, which could hold anything typed) are stored only redacted.
+READABLE_LIST_PARAMETERS = frozenset({"stage", "sex", "affected_side", "limit", "offset"})
+
+
+def list_query(filters: PatientFilter, *, limit: int, offset: int) -> AuditedQuery:
+    """The list's query parameters as its audit row keeps them."""
+    values = {**asdict(filters), "limit": limit, "offset": offset}
+    return AuditedQuery(values, READABLE_LIST_PARAMETERS)
 
 
 def new_study_code() -> str:
@@ -120,13 +133,13 @@ def list_patients(
     *, session: Session, filters: PatientFilter, user: User, limit: int, offset: int
 ) -> tuple[list[Patient], int]:
     """One page of matching patients by study code; the view audited in one row naming
-    each patient shown."""
+    each patient shown, with the list's parameters (``list_query``)."""
     ensure_role_holder(user)
     query = _filtered(select(Patient), filters, user)
     total = count_rows(session, query)
     page = query.order_by(Patient.study_code).limit(limit).offset(offset)
     patients = list(session.scalars(page))
-    TRAIL.viewed_all(session, user, patients)
+    TRAIL.viewed_all(session, user, patients, query=list_query(filters, limit=limit, offset=offset))
     session.commit()
     return patients, total
 

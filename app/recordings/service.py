@@ -16,7 +16,7 @@ from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.audit.service import record_event
+from app.audit.service import AuditedQuery, record_event
 from app.audit.trail import Trail
 from app.core.errors import ConflictError, NotFoundError, UnprocessableError
 from app.core.schemas import refuse_clearing
@@ -205,6 +205,7 @@ def list_recordings(
         user,
         patient_id=visit.patient_id,
         detail=f"list of {len(recordings)} recordings of visit {visit.id}",
+        query=AuditedQuery({"limb": limb}, readable={"limb"}),
     )
     session.commit()
     return recordings

@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.audit.service import AuditedQuery
 from app.audit.trail import Trail
 from app.core.db import count_rows
 from app.core.errors import UnprocessableError
@@ -71,8 +72,16 @@ def visits_of(
     return visits, count_rows(session, query)
 
 
-def audit_visit_list(*, session: Session, user: User, patient_id: int, shown: int) -> None:
-    TRAIL.listed(session, user, patient_id=patient_id, detail=f"list of {shown} visits")
+# A visit's moment identifies the patient seen then: the bounds are stored only redacted.
+READABLE_LIST_PARAMETERS = frozenset({"limit", "offset"})
+
+
+def audit_visit_list(
+    *, session: Session, user: User, patient_id: int, shown: int, query: AuditedQuery | None = None
+) -> None:
+    TRAIL.listed(
+        session, user, patient_id=patient_id, detail=f"list of {shown} visits", query=query
+    )
 
 
 def list_visits(
@@ -90,7 +99,13 @@ def list_visits(
     visits, total = visits_of(
         session=session, patient_id=patient.id, since=since, until=until, limit=limit, offset=offset
     )
-    audit_visit_list(session=session, user=user, patient_id=patient.id, shown=len(visits))
+    query = AuditedQuery(
+        {"since": since, "until": until, "limit": limit, "offset": offset},
+        READABLE_LIST_PARAMETERS,
+    )
+    audit_visit_list(
+        session=session, user=user, patient_id=patient.id, shown=len(visits), query=query
+    )
     session.commit()
     return visits, total
 
