@@ -16,6 +16,7 @@ from sqlalchemy import (
     Select,
     Text,
     any_,
+    bindparam,
     cast,
     create_engine,
     event,
@@ -144,6 +145,10 @@ def count_rows(session: Session, query: Select[Any]) -> int:
     return session.scalar(select(func.count()).select_from(query.subquery())) or 0
 
 
+def _ids_text(ids: Collection[int]) -> str:
+    return "{" + ",".join(str(int(value)) for value in ids) + "}"
+
+
 def among_ids(session: Session, column: Any, ids: Collection[int]) -> ColumnElement[bool]:
     """``column IN ids``; on PostgreSQL as ``= ANY('{1,2,…}'::integer[])``, one parameter.
 
@@ -152,6 +157,19 @@ def among_ids(session: Session, column: Any, ids: Collection[int]) -> ColumnElem
     few hundred ids of a list page either costs more than the query itself.
     """
     if session.get_bind().dialect.name == "postgresql":
-        array = "{" + ",".join(str(int(value)) for value in ids) + "}"
-        return column == any_(cast(literal(array, Text), ARRAY(Integer)))
+        return column == any_(cast(literal(_ids_text(ids), Text), ARRAY(Integer)))
     return column.in_(ids)
+
+
+def among_bound_ids(dialect_name: str, column: Any, name: str) -> ColumnElement[bool]:
+    """``among_ids`` for a statement built once per dialect, its ids given at execution
+    under ``name`` as ``bound_ids`` makes them: building a large statement anew on every
+    request cost more than running it."""
+    if dialect_name == "postgresql":
+        return column == any_(cast(bindparam(name, type_=Text), ARRAY(Integer)))
+    return column.in_(bindparam(name, expanding=True))
+
+
+def bound_ids(dialect_name: str, ids: Collection[int]) -> str | list[int]:
+    """The value of an ``among_bound_ids`` parameter."""
+    return _ids_text(ids) if dialect_name == "postgresql" else [int(value) for value in ids]

@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
+from functools import cache
 from typing import Any
 
-from sqlalchemy import Row, Select, bindparam, select
+from sqlalchemy import Row, Select, bindparam, func, or_, select
 from sqlalchemy.orm import Session
 
 from app.analysis.headline import RunHeadline, headline_values, interval
@@ -20,7 +21,7 @@ from app.analysis.reported import (
     reported_source,
 )
 from app.audit.service import record_event
-from app.core.db import among_ids
+from app.core.db import among_bound_ids, bound_ids
 from app.core.errors import PermissionDeniedError
 from app.core.units import SECONDS_PER_DAY
 from app.identity.models import User
@@ -278,79 +279,137 @@ def _summary_limb(side: str, by_limb: dict[str, list[OrderedMeasurement]]) -> st
     )
 
 
+PATIENT_IDS = "patient_ids"
+
+
+def _last_visits(dialect_name: str) -> Select[*tuple[Any, ...]]:
+    """Each patient's last visit (time, then id), one row per patient of ``PATIENT_IDS``."""
+    newest = func.row_number().over(
+        partition_by=Visit.patient_id, order_by=(Visit.visit_at.desc(), Visit.id.desc())
+    )
+    ranked = (
+        select(Visit.patient_id, Visit.visit_at, Visit.visit_utc_offset_min, newest.label("newest"))
+        .where(among_bound_ids(dialect_name, Visit.patient_id, PATIENT_IDS))
+        .subquery("ranked_visit")
+    )
+    return select(ranked.c.patient_id, ranked.c.visit_at, ranked.c.visit_utc_offset_min).where(
+        ranked.c.newest == 1
+    )
+
+
+def _course_ends(dialect_name: str) -> Select[*tuple[Any, ...]]:
+    """Per patient of ``PATIENT_IDS`` and affected limb, the first and the last measured
+    visit's measurement, chosen by the database (at most two rows per limb, whatever the
+    number of visits).
+
+    A visit's measurement of a limb is its newest affected recording whose reported run
+    succeeded, as the trend takes it. The reported run is a column of the recordings
+    (its subquery runs once per recording), and the run's row is joined by its key only
+    for the rows kept: a join on the subquery ran it for every pair the join tried.
+    """
+    measured = (
+        select(
+            Visit.patient_id,
+            Visit.visit_at,
+            Recording.visit_id,
+            Recording.id.label("recording_id"),
+            Recording.limb,
+            Recording.affected,
+            reported_run_id(Recording.id).label("run_id"),
+        )
+        .join(Visit, Visit.id == Recording.visit_id)
+        .where(
+            among_bound_ids(dialect_name, Visit.patient_id, PATIENT_IDS),
+            Recording.affected.is_(True),
+        )
+        .subquery("measured")
+    )
+    newest = func.row_number().over(
+        partition_by=(measured.c.visit_id, measured.c.limb), order_by=measured.c.recording_id.desc()
+    )
+    per_visit = (
+        select(measured, newest.label("newest"))
+        .where(measured.c.run_id.is_not(None))
+        .subquery("per_visit")
+    )
+    in_time = (per_visit.c.visit_at, per_visit.c.visit_id)
+    limb = (per_visit.c.patient_id, per_visit.c.limb)
+    ends = (
+        select(
+            per_visit,
+            func.row_number().over(partition_by=limb, order_by=in_time).label("from_first"),
+            func.row_number()
+            .over(partition_by=limb, order_by=tuple(column.desc() for column in in_time))
+            .label("from_last"),
+            func.dense_rank()
+            .over(partition_by=per_visit.c.patient_id, order_by=in_time)
+            .label("visit_order"),
+        )
+        .where(per_visit.c.newest == 1)
+        .subquery("course_end")
+    )
+    return (
+        select(
+            ends.c.patient_id,
+            ends.c.visit_id,
+            ends.c.recording_id,
+            ends.c.limb,
+            ends.c.affected,
+            ends.c.run_id,
+            ends.c.visit_order,
+            *reported_headline_columns(AnalysisRun.__table__),
+            reported_source(),
+        )
+        .join(AnalysisRun, AnalysisRun.id == ends.c.run_id)
+        .outerjoin(REPORTED_CHOICE, current_choice(ends.c.recording_id))
+        .where(or_(ends.c.from_first == 1, ends.c.from_last == 1))
+        .order_by(ends.c.patient_id, ends.c.limb, ends.c.visit_order)
+    )
+
+
+@cache
+def _summary_statements(dialect_name: str) -> tuple[Select[*tuple[Any, ...]], ...]:
+    """Built once per dialect: building them took longer than running them."""
+    return _last_visits(dialect_name), _course_ends(dialect_name)
+
+
 def course_summaries(
     *, session: Session, patients: Sequence[Patient], user: User
 ) -> dict[int, CourseSummary]:
     """For a page of patients: last visit, and the affected limb's baseline and latest.
 
-    Three single-table queries, each narrowed by the ids the one before found (visits
-    of the page's patients, their affected-limb recordings, those recordings' reported
-    runs): a join of the three made PostgreSQL's planner scan whole tables.
+    Two queries, both chosen in the database with window functions (PostgreSQL and
+    SQLite alike): each patient's last visit, and each affected limb's first and last
+    measurement (``_course_ends``), so that a page of 50 patients fetches about 50 and
+    200 rows rather than every visit, recording and run of their courses.
     Not audited itself: it shows the patients of a list whose view the caller audits.
     """
     if not user.is_clinical:
         raise PermissionDeniedError("measurements are shown to clinicians and therapists only")
     if not patients:
         return {}
-    visits = session.execute(
-        select(Visit.id, Visit.patient_id, Visit.visit_at, Visit.visit_utc_offset_min)
-        .where(among_ids(session, Visit.patient_id, [patient.id for patient in patients]))
-        .order_by(Visit.patient_id, Visit.visit_at, Visit.id)
-    ).all()
-    visit_order = {visit.id: order for order, visit in enumerate(visits)}
-    patient_of = {visit.id: visit.patient_id for visit in visits}
-    last_visit = {visit.patient_id: visit for visit in visits}
-    recordings = session.execute(
-        select(Recording.id, Recording.visit_id, Recording.limb, Recording.affected)
-        .where(among_ids(session, Recording.visit_id, visit_order), Recording.affected.is_(True))
-        .order_by(Recording.id)
-    ).all()
-    runs = session.execute(
-        select(
-            AnalysisRun.id,
-            AnalysisRun.recording_id,
-            *reported_headline_columns(AnalysisRun.__table__),
-            reported_source(),
+    dialect_name = session.get_bind().dialect.name
+    last_visits, course_ends = _summary_statements(dialect_name)
+    ids = {PATIENT_IDS: bound_ids(dialect_name, [patient.id for patient in patients])}
+    last_visit = {row.patient_id: row for row in session.execute(last_visits, ids)}
+    by_patient: dict[int, dict[str, list[OrderedMeasurement]]] = {}
+    for row in session.execute(course_ends, ids):
+        measurement = OrderedMeasurement(
+            visit_order=row.visit_order,
+            visit_id=row.visit_id,
+            recording_id=row.recording_id,
+            run_id=row.run_id,
+            limb=row.limb,
+            affected=row.affected,
+            **headline_values(row),
+            source=row.reported_source,
         )
-        .outerjoin(REPORTED_CHOICE, current_choice(AnalysisRun.recording_id))
-        .where(
-            among_ids(
-                session, AnalysisRun.recording_id, [recording.id for recording in recordings]
-            ),
-            AnalysisRun.id == reported_run_id(AnalysisRun.recording_id),
-        )
-    ).all()
-    reported = {run.recording_id: run for run in runs}
-    # (visit, limb) → its newest measured recording; a later recording replaces an earlier one.
-    measured = {
-        (recording.visit_id, recording.limb): recording
-        for recording in recordings
-        if recording.id in reported
-    }
-    courses: dict[int, dict[str, list[Row[*tuple[Any, ...]]]]] = {}
-    for (visit_id, limb), recording in sorted(
-        measured.items(), key=lambda item: visit_order[item[0][0]]
-    ):
-        courses.setdefault(patient_of[visit_id], {}).setdefault(limb, []).append(recording)
-
-    def measurement(recording: Row[*tuple[Any, ...]]) -> OrderedMeasurement:
-        run = reported[recording.id]
-        return OrderedMeasurement(
-            visit_order=visit_order[recording.visit_id],
-            visit_id=recording.visit_id,
-            recording_id=recording.id,
-            run_id=run.id,
-            limb=recording.limb,
-            affected=recording.affected,
-            **headline_values(run),
-            source=run.reported_source,
-        )
-
+        # In time order: the first and the last (one row where the limb was measured once).
+        by_patient.setdefault(row.patient_id, {}).setdefault(row.limb, []).append(measurement)
     summaries = {}
     for patient in patients:
         by_limb = {
-            limb: [measurement(course[0]), measurement(course[-1])]
-            for limb, course in courses.get(patient.id, {}).items()
+            limb: [ends[0], ends[-1]] for limb, ends in by_patient.get(patient.id, {}).items()
         }
         limb = _summary_limb(patient.affected_side, by_limb)
         visited = last_visit.get(patient.id)

@@ -15,7 +15,6 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import event, select
 
-from app.analysis.models import AnalysisRun
 from app.audit.models import AuditEvent
 from app.audit.service import audit_query
 from app.core.db import get_engine, session_factory, utcnow
@@ -23,10 +22,9 @@ from app.identity.models import User
 from app.identity.roles import Role
 from app.jobs.models import RunStatus
 from app.patients.models import Patient
-from app.recordings.models import Recording
 from app.visits.models import Visit
 from tests.service.accounts import add_user, log_in
-from tests.service.records import new_patient, new_visit
+from tests.service.records import add_analysed_recording, new_patient, new_visit
 
 ABSENT_ID = "2147483000"
 CSRF_FIELD = re.compile(r'name="csrf_token" value="([0-9a-f]{64})"')
@@ -54,62 +52,6 @@ def clinic(postgres_url: str, make_client: Callable[..., TestClient]) -> Clinic:
         clients[role.value] = make_client(postgres_url)
         log_in(clients[role.value], users[role.value].email)
     return Clinic(postgres_url, users, clients)
-
-
-def add_analysed_recording(
-    database_url: str,
-    visit: Visit,
-    *,
-    limb: str,
-    affected: bool,
-    mu_kpa: float,
-    k_m2: float | None,
-    spread: float = 0.1,
-    status: str = RunStatus.SUCCEEDED.value,
-) -> Recording:
-    """A recording with one run of ``status`` whose headline numbers are given (±spread)."""
-    with session_factory(database_url)() as session:
-        recording = Recording(
-            visit_id=visit.id,
-            limb=limb,
-            affected=affected,
-            original_filename=f"{limb}.csv",
-            storage_key=str(uuid.uuid4()),
-            sha256="0" * 64,
-            size_bytes=0,
-            samples=100,
-            duration_s=600.0,
-            sampling_hz=10.0,
-            has_pressure=True,
-            warnings=[],
-            re_mm=90.0,
-            r0_mm=60.0,
-            b_mm=45.0,
-            chamber_width_mm=90.0,
-            test="two-chamber",
-        )
-        session.add(recording)
-        session.flush()
-        succeeded = status == RunStatus.SUCCEEDED.value
-        session.add(
-            AnalysisRun(
-                recording_id=recording.id,
-                status=status,
-                attempts=1,
-                progress=1.0 if succeeded else 0.0,
-                parameters={},
-                mu_kpa=mu_kpa if succeeded else None,
-                mu_ci95_low_kpa=mu_kpa * (1 - spread) if succeeded else None,
-                mu_ci95_high_kpa=mu_kpa * (1 + spread) if succeeded else None,
-                k_m2=k_m2 if succeeded else None,
-                k_ci95_low_m2=k_m2 / (1 + spread) if succeeded and k_m2 else None,
-                k_ci95_high_m2=k_m2 * (1 + spread) if succeeded and k_m2 else None,
-                k_status="ok" if succeeded and k_m2 else "no_creep",
-                finished_at=utcnow(),
-            )
-        )
-        session.commit()
-        return recording
 
 
 def measured_patient(clinic: Clinic, *, visits: int = 3, **fields: object) -> tuple[Patient, list]:
