@@ -55,19 +55,26 @@ class PatientOverview:
 def patient_overview(
     *, session: Session, patient_id: int, user: User, visit_limit: int
 ) -> PatientOverview:
-    """The patient page's records; every part of it audited as its own API audits it."""
+    """The patient page's records; every part of it audited as its own API audits it.
+
+    The audit rows are added after the reads: the first flush of an audit row takes the
+    chain's lock (app/audit/chain.py) until the commit, and a query after it would hold
+    every other audited request of the service waiting while it runs.
+    """
     patient = get_patient(session=session, patient_id=patient_id, user=user)
     everything, total = visits_of(session=session, patient_id=patient.id)
     visits = everything[:visit_limit]
-    TRAIL.viewed(session, user, patient)
-    audit_visit_list(session=session, user=user, patient_id=patient.id, shown=len(visits))
+    visit_ids = [visit.id for visit in visits]
     recordings: list[RecordingState] = []
     trend = None
     if user.is_clinical:
-        visit_ids = [visit.id for visit in visits]
         recordings = recording_states(
             session=session, patient_id=patient.id, visit_ids=visit_ids, user=user
         )
+        trend = trend_of(session=session, patient=patient, visits=everything)
+    TRAIL.viewed(session, user, patient)
+    audit_visit_list(session=session, user=user, patient_id=patient.id, shown=len(visits))
+    if user.is_clinical:
         audit_recording_list(
             session=session,
             user=user,
@@ -75,7 +82,6 @@ def patient_overview(
             shown=len(recordings),
             visits=len(visit_ids),
         )
-        trend = trend_of(session=session, patient=patient, visits=everything)
         audit_trend_view(session=session, user=user, patient_id=patient.id)
     session.commit()
     return PatientOverview(
