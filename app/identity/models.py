@@ -81,7 +81,8 @@ class User(Base):
 
     @property
     def is_clinical(self) -> bool:
-        return bool(self.roles & CLINICAL_ROLES)
+        # The role texts as stored (a Role is its text): pages ask this once per row shown.
+        return any(row.role in CLINICAL_ROLES for row in self.role_rows)
 
     @property
     def proposed_roles(self) -> frozenset[Role]:
