@@ -46,12 +46,15 @@ def idle_expiry(row: UserSession, settings: Settings) -> datetime:
 def resolve_session(*, session: Session, token: str, settings: Settings) -> UserSession:
     """The live session behind ``token``, or AuthenticationError when it is unknown or over."""
     digest = token_digest(token, settings.secret_key.get_secret_value())
-    # The user and its roles in the same query: every request asks for them.
+    # The user and its roles in the same query: every request asks for them. Its proposed
+    # roles only when asked for (a few account pages): loaded with it, they cost every
+    # request a query of their own.
+    user = joinedload(UserSession.user)
     row = (
         session.scalars(
             select(UserSession)
             .where(UserSession.token_hash == digest)
-            .options(joinedload(UserSession.user).joinedload(User.role_rows))
+            .options(user.joinedload(User.role_rows), user.lazyload(User.proposal_rows))
         )
         .unique()
         .one_or_none()
