@@ -40,24 +40,31 @@ def figure_json(figure: go.Figure | dict[str, Any]) -> Markup:
     """The figure as JSON that cannot break out of the ``<script>`` element holding it.
 
     Patient-entered text (notes, treatment names) can reach hover labels; escaping
-    ``<``, ``>`` and ``&`` keeps it data, never markup.
+    ``<``, ``>`` and ``&`` keeps it data, never markup. NaN and infinities (a gap in a
+    line) become null; the figure is walked for them only when the plain encoding shows
+    one (walking every figure cost the patient page more than encoding it).
     """
     data = figure.to_plotly_json() if isinstance(figure, go.Figure) else figure
-    text = json.dumps(data, cls=_PlotlyEncoder, separators=(",", ":"), allow_nan=False)
+    text = json.dumps(data, cls=_PlotlyEncoder, separators=(",", ":"))
+    if _NON_FINITE in text or _INFINITE in text:  # or a text that reads so: walked alike
+        text = json.dumps(
+            _nan_to_none(data), cls=_PlotlyEncoder, separators=(",", ":"), allow_nan=False
+        )
     return Markup(text.translate(_SCRIPT_ESCAPES))
 
 
+# How json writes a float that JSON has no number for (NaN, Infinity, -Infinity).
+_NON_FINITE, _INFINITE = "NaN", "Infinity"
+
+
 class _PlotlyEncoder(json.JSONEncoder):
-    """numpy arrays and scalars as plain JSON; NaN (a gap in a line) as null."""
+    """numpy arrays and scalars as plain JSON, NaN in them as null."""
 
     def default(self, value: Any) -> Any:
         tolist = getattr(value, "tolist", None)
         if callable(tolist):
             return _nan_to_none(tolist())
         return super().default(value)
-
-    def iterencode(self, value: Any, _one_shot: bool = False):
-        return super().iterencode(_nan_to_none(value), _one_shot)
 
 
 def _nan_to_none(value: Any) -> Any:
