@@ -117,9 +117,8 @@ def measure(url: str, args: argparse.Namespace, settings: Settings) -> None:
     token = log_in(client, user.email)
     client.headers["Authorization"] = f"Bearer {token}"
     if args.seeded:
-        print(
-            f"course summaries of a page of 50, processor: {summaries_ms(url, user.id, 5):.1f} ms"
-        )
+        alone = summaries_ms(url, user.id, rounds=5)
+        print(f"course summaries of a page of 50, processor: {alone:.1f} ms")
     for i in range(0 if args.seeded else args.patients):
         created = client.post(
             "/api/v1/patients",
