@@ -17,7 +17,8 @@ the exact derivative of the residual.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,9 +31,22 @@ from simulator.spaces import Spaces, pairs, pairs_inner
 
 @dataclass(frozen=True)
 class Evaluation:
+    """The residual at one state and its tangent, if asked for; ``linearise()`` assembles
+    the tangent at that state afterwards from the quantities the residual already computed
+    (Newton decides that it needs a fresh tangent only once it has seen the residual)."""
+
     residual_full: np.ndarray
     residual: np.ndarray
     tangent: sp.csr_matrix | None
+    linearise: Callable[[], sp.csr_matrix] | None = field(default=None, repr=False, compare=False)
+
+    def tangent_matrix(self) -> sp.csr_matrix:
+        """The tangent at this state: the one assembled with the residual, or assembled now."""
+        if self.tangent is not None:
+            return self.tangent
+        if self.linearise is None:
+            raise ValueError("this evaluation cannot give its tangent")
+        return self.linearise()
 
 
 def _block_entries(rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -150,10 +164,12 @@ class PoroelasticKernel:
             + np.bincount(c.p_dofs.ravel(), r_p.ravel(), n_full)
             + np.bincount(fa.u_dofs.ravel(), r_f.ravel(), n_full)
         )
-        matrix = None
-        if tangent:
-            matrix = self._tangent(k, kf, p, g, G, (factor, d_factor), mobility, load_weight, dt)
-        return Evaluation(r_full, self.spaces.restrict(r_full), matrix)
+
+        def linearise() -> sp.csr_matrix:
+            return self._tangent(k, kf, p, g, G, (factor, d_factor), mobility, load_weight, dt)
+
+        matrix = linearise() if tangent else None
+        return Evaluation(r_full, self.spaces.restrict(r_full), matrix, linearise)
 
     def _tangent(
         self,

@@ -7,7 +7,8 @@ modified Newton iteration) and refreshed at the current iterate when it does
 not. A fresh tangent that fails to reduce the residual triggers a
 backtracking line search. Convergence needs both the momentum and the mass
 residual below an absolute floor or a relative reduction, because the
-residual stalls at round-off well above zero.
+residual stalls at round-off well above zero. A tangent is assembled at an iterate whose
+residual is already known, from that evaluation's own intermediate quantities.
 """
 
 from __future__ import annotations
@@ -112,9 +113,14 @@ class NewtonSolver:
         self.stats.assembly_s += time.perf_counter() - start
         return result
 
-    def _factorise(self, lu: LU, matrix: sp.csr_matrix | None) -> None:
-        if matrix is None:
-            raise SingularSystemError("no tangent was assembled")
+    def _tangent(self, current: Evaluation) -> sp.csr_matrix:
+        start = time.perf_counter()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            matrix = current.tangent_matrix()
+        self.stats.assembly_s += time.perf_counter() - start
+        return matrix
+
+    def _factorise(self, lu: LU, matrix: sp.csr_matrix) -> None:
         start = time.perf_counter()
         try:
             lu.factorise(matrix)
@@ -126,21 +132,20 @@ class NewtonSolver:
         self.stats.factorisation_s += time.perf_counter() - start
         self.stats.factorisations += 1
 
-    def _factor_for(
-        self, evaluate: Evaluate, x: np.ndarray, dt: float, need_fresh: bool
-    ) -> tuple[LU, bool]:
-        """The factorisation to use at iterate x, and whether it was made at x."""
+    def _factor_for(self, current: Evaluation, dt: float, need_fresh: bool) -> tuple[LU, bool]:
+        """The factorisation to use at the iterate evaluated as ``current``, and whether it
+        was made there."""
         key = step_key(dt)
         if self.constant:
             if key not in self._by_step:
                 self._by_step[key] = SuperLU()
-                self._factorise(self._by_step[key], self._evaluate(evaluate, x, True).tangent)
+                self._factorise(self._by_step[key], self._tangent(current))
             return self._by_step[key], True
         if self._lu is None:
             raise RuntimeError("a constant-tangent solver has no refactorising LU")
         if self._lu_dt == key and not need_fresh:
             return self._lu, False
-        self._factorise(self._lu, self._evaluate(evaluate, x, True).tangent)
+        self._factorise(self._lu, self._tangent(current))
         self._lu_dt = key
         return self._lu, True
 
@@ -167,7 +172,7 @@ class NewtonSolver:
             if _converged(norms, initial, self.tol):
                 return x, current
             self.stats.newton_iterations += 1
-            lu, fresh = self._factor_for(evaluate, x, dt, need_fresh)
+            lu, fresh = self._factor_for(current, dt, need_fresh)
             dx = expand(self._solve(lu, -current.residual))
             step, trial = 1.0, None
             for _ in range(MAX_BACKTRACKS):
