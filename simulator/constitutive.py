@@ -15,7 +15,8 @@ what the other functions share (F, F⁻¹, J) once per evaluation; then
   coupling: total stress P' − p J F⁻ᵀ, and the pressure-load area map
   da n = J F⁻ᵀ N dA) with ``cofactor_tangent``;
 * ``mobility(k)``: the pulled-back Darcy tensor J C⁻¹ (to be scaled by k/η)
-  and ``mobility_tangent(k, g)``: ∂(q · J C⁻¹ g)/∂F as a linear map of q.
+  and ``mobility_tangent(k, g)``: ∂(q · J C⁻¹ g)/∂F as a linear map of q (the
+  ``…5`` variants: only the axisymmetric components of the pair ∂F).
 """
 
 from __future__ import annotations
@@ -37,6 +38,17 @@ def _delta4(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ikjl = np.einsum("ik,jl->ijkl", eye, eye).reshape(3, 3, 3, 3, *tail)
     iljk = np.einsum("il,jk->ijkl", eye, eye).reshape(3, 3, 3, 3, *tail)
     return ikjl, iljk
+
+
+def _times_vector(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A_im v_m, written out: einsum's generic loop is several times slower on these arrays."""
+    return np.asarray(A[:, 0] * v[0] + A[:, 1] * v[1] + A[:, 2] * v[2])
+
+
+def _c_inverse(k: Kinematics) -> np.ndarray:
+    """C⁻¹_ij = F⁻¹_im F⁻¹_jm, written out as in ``_times_vector``."""
+    f = k.F_inv
+    return np.asarray(sum((f[:, None, m] * f[None, :, m] for m in range(3)), np.zeros(f.shape)))
 
 
 @dataclass(frozen=True)
@@ -157,6 +169,20 @@ class FiniteStrain:
         return np.asarray(k.J * (_outer5(F_it) - _crossed5(F_it)))
 
     @staticmethod
+    def total_stress_tangent5(
+        k: Kinematics, mu: np.ndarray, lam: np.ndarray, p: np.ndarray
+    ) -> np.ndarray:
+        """∂(P' − p J F⁻ᵀ)/∂F on the axisymmetric pairs, ``stress_tangent5`` − p
+        ``cofactor_tangent5`` with the two products of F⁻ᵀ they share formed once:
+        μ δ_ik δ_JL + (λ − p J) F⁻ᵀ_iJ F⁻ᵀ_kL + (μ − λ ln J + p J) F⁻ᵀ_kJ F⁻ᵀ_iL."""
+        F_it, pJ = k.f_it, p * k.J
+        return np.asarray(
+            mu * _IKJL5
+            + (lam - pJ) * _outer5(F_it)
+            + (mu - lam * np.log(k.J) + pJ) * _crossed5(F_it)
+        )
+
+    @staticmethod
     def volume(k: Kinematics) -> np.ndarray:
         """J − 1."""
         return np.asarray(k.J - 1.0)
@@ -175,7 +201,7 @@ class FiniteStrain:
     @staticmethod
     def mobility(k: Kinematics) -> np.ndarray:
         """J C⁻¹ = J F⁻¹ F⁻ᵀ."""
-        return np.asarray(k.J * np.einsum("ik...,jk...->ij...", k.F_inv, k.F_inv))
+        return np.asarray(k.J * _c_inverse(k))
 
     @staticmethod
     def mobility_tangent(k: Kinematics, g: np.ndarray) -> np.ndarray:
@@ -184,7 +210,7 @@ class FiniteStrain:
         T_m,iL = J [F⁻ᵀ_iL (C⁻¹g)_m − F⁻ᵀ_im (C⁻¹g)_L − (F⁻ᵀg)_i C⁻¹_Lm].
         """
         F_it = k.f_it
-        c_inv = np.einsum("ik...,jk...->ij...", k.F_inv, k.F_inv)
+        c_inv = _c_inverse(k)
         c_inv_g = np.einsum("ij...,j...->i...", c_inv, g)
         f_it_g = np.einsum("ij...,j...->i...", F_it, g)
         return np.asarray(
@@ -193,6 +219,21 @@ class FiniteStrain:
                 np.einsum("il...,m...->mil...", F_it, c_inv_g)
                 - np.einsum("im...,l...->mil...", F_it, c_inv_g)
                 - np.einsum("i...,lm...->mil...", f_it_g, c_inv)
+            )
+        )
+
+    @staticmethod
+    def mobility_tangent5(k: Kinematics, g: np.ndarray) -> np.ndarray:
+        """``mobility_tangent`` on the axisymmetric pairs (i, L) only, (3, 5, E, Q)."""
+        F_it = k.f_it
+        c_inv = _c_inverse(k)  # symmetric: C⁻¹_Lm = C⁻¹_mL
+        c_inv_g, f_it_g = _times_vector(c_inv, g), _times_vector(F_it, g)
+        return np.asarray(
+            k.J
+            * (
+                F_it[_PAIR_ROWS, _PAIR_COLS][None] * c_inv_g[:, None]
+                - np.swapaxes(F_it[_PAIR_ROWS], 0, 1) * c_inv_g[_PAIR_COLS][None]
+                - f_it_g[_PAIR_ROWS][None] * c_inv[:, _PAIR_COLS]
             )
         )
 
@@ -231,6 +272,13 @@ class SmallStrain:
         return np.zeros((5, 5, *k.H.shape[2:]))
 
     @staticmethod
+    def total_stress_tangent5(
+        k: Kinematics, mu: np.ndarray, lam: np.ndarray, p: np.ndarray
+    ) -> np.ndarray:
+        """``stress_tangent5``: the pore pressure adds nothing to the small-strain tangent."""
+        return np.broadcast_to(SmallStrain.stress_tangent5(k, mu, lam), (5, 5, *p.shape))
+
+    @staticmethod
     def volume(k: Kinematics) -> np.ndarray:
         """tr ε."""
         return np.asarray(np.trace(k.H))
@@ -250,6 +298,10 @@ class SmallStrain:
     @staticmethod
     def mobility_tangent(k: Kinematics, g: np.ndarray) -> np.ndarray:
         return np.zeros((3, *k.H.shape))
+
+    @staticmethod
+    def mobility_tangent5(k: Kinematics, g: np.ndarray) -> np.ndarray:
+        return np.zeros((3, 5, *k.H.shape[2:]))
 
 
 Formulation = type[FiniteStrain] | type[SmallStrain]

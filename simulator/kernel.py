@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from simulator.constitutive import Formulation, Kinematics, SmallStrain
 from simulator.pattern import SparsityPattern
 from simulator.physics import Physics, permeability_factor
-from simulator.spaces import Spaces, pairs, pairs_inner
+from simulator.spaces import CellData, Spaces, pairs, pairs_inner
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,39 @@ class Evaluation:
         if self.linearise is None:
             raise ValueError("this evaluation cannot give its tangent")
         return self.linearise()
+
+
+def _point_major(tensor: np.ndarray) -> np.ndarray:
+    """A (..., E, Q) field laid out (E, Q, ...), contiguous: batched matrix products over the
+    points then run in BLAS, several times faster than einsum on these small blocks."""
+    return np.ascontiguousarray(np.moveaxis(tensor, (-2, -1), (0, 1)))
+
+
+@dataclass(frozen=True)
+class PointMajorCells:
+    """The constant cell basis data of ``CellData`` laid out point-major once, so that no
+    evaluation transposes it again."""
+
+    grad_u: np.ndarray  # (E, Q, 5, 12): the five components of H of every unknown
+    grad_u_stacked: np.ndarray  # (E, 5 Q, 12): the same, the points stacked
+    grad_u_rows: np.ndarray  # (E, 12, 5 Q): its transpose, the test side of element vectors
+    grad_p: np.ndarray  # (E, Q, 3, 3): Grad φ_a (row a)
+    phi_p: np.ndarray  # (E, Q, 3)
+    u_dofs: np.ndarray  # (E · 12): the element vectors' unknowns in their (E, 12) order
+
+    @classmethod
+    def of(cls, cells: CellData) -> PointMajorCells:
+        grad_u = _point_major(cells.grad_u5).transpose(0, 1, 3, 2)
+        n_e, n_q = grad_u.shape[:2]
+        stacked = np.ascontiguousarray(grad_u).reshape(n_e, 5 * n_q, -1)
+        return cls(
+            grad_u=np.ascontiguousarray(grad_u),
+            grad_u_stacked=stacked,
+            grad_u_rows=np.ascontiguousarray(stacked.transpose(0, 2, 1)),
+            grad_p=_point_major(cells.grad_p),
+            phi_p=_point_major(cells.phi_p),
+            u_dofs=np.ascontiguousarray(cells.u_dofs.T).ravel(),
+        )
 
 
 def _block_entries(rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,6 +120,7 @@ class PoroelasticKernel:
         rows = np.concatenate([b[0] for b in blocks])
         cols = np.concatenate([b[1] for b in blocks])
         self.pattern = SparsityPattern(rows, cols, spaces.reduced, spaces.n_free)
+        self._points = PointMajorCells.of(c)
 
     def cell_gradient(self, x: np.ndarray) -> np.ndarray:
         """H at the cell quadrature points."""
@@ -148,8 +182,9 @@ class PoroelasticKernel:
         factor, d_factor = self._permeability(k)
         mobility = self._darcy.mobility(k) * factor
         tw, kw = c.porous_weight, c.porous_weight * c.mobility
-        total_stress = pairs(fm.stress(k, c.mu, c.lam) - p * G) * c.weight
-        r_u = np.einsum("aiEQ,iEQ->aE", c.grad_u5, total_stress)
+        total_stress = _point_major(pairs(fm.stress(k, c.mu, c.lam) - p * G) * c.weight)
+        n_e = total_stress.shape[0]
+        r_u = self._points.grad_u_rows @ total_stress.reshape(n_e, -1, 1)
         flux = np.einsum("ijEQ,jEQ->iEQ", mobility, g) * (dt * kw)
         content = fm.volume(k) + self.storage * p
         r_p = -np.einsum("aEQ,EQ->aE", c.phi_p, (content - volume_prev) * tw) - np.einsum(
@@ -160,7 +195,7 @@ class PoroelasticKernel:
         load = np.einsum("ijFQ,jFQ->iFQ", self._load.cofactor(kf), fa.normal) * load_weight
         r_f = np.einsum("aiFQ,iFQ->aF", fa.phi_u, load)
         r_full = (
-            np.bincount(c.u_dofs.ravel(), r_u.ravel(), n_full)
+            np.bincount(self._points.u_dofs, r_u.ravel(), n_full)
             + np.bincount(c.p_dofs.ravel(), r_p.ravel(), n_full)
             + np.bincount(fa.u_dofs.ravel(), r_f.ravel(), n_full)
         )
@@ -183,26 +218,30 @@ class PoroelasticKernel:
         load_weight: np.ndarray,
         dt: float,
     ) -> sp.csr_matrix:
-        fm, c, fa = self.formulation, self.spaces.cells, self.spaces.facets
+        fm, c, fa, pm = self.formulation, self.spaces.cells, self.spaces.facets, self._points
         tw, kw = c.porous_weight, c.porous_weight * c.mobility
-        A = (fm.stress_tangent5(k, c.mu, c.lam) - p * fm.cofactor_tangent5(k)) * c.weight
+        A = fm.total_stress_tangent5(k, c.mu, c.lam, p) * c.weight
         G5 = pairs(G)
         factor, d_factor = factors
         # ∂(q · s(J) K g)/∂F = s ∂(q · K g)/∂F + s'(J) (q · K g) ∂J/∂F, with ∂J/∂F = G
-        flux_tangent = self._darcy.mobility_tangent(k, g) * factor
+        flux_tangent = self._darcy.mobility_tangent5(k, g) * factor
         if self.physics.strain_dependent:
             kg = np.einsum("ijEQ,jEQ->iEQ", self._darcy.mobility(k), g)
-            flux_tangent = flux_tangent + np.einsum("mEQ,ilEQ->milEQ", kg * d_factor, G)
-        k_uu = _contract(c.grad_u5, _apply(A, c.grad_u5))
-        k_up = -_contract(c.grad_u5 * (G5 * tw), c.phi_p[:, None])
-        k_pu = -_contract(
-            c.phi_p[:, None] * (G5 * tw)
-            + (dt * kw) * _apply_t(c.grad_p, pairs_inner(flux_tangent)),
-            c.grad_u5,
-        )
-        k_pp = -_contract(c.grad_p, _apply(mobility * (dt * kw), c.grad_p))
+            flux_tangent = flux_tangent + (kg * d_factor)[:, None] * G5[None]
+        n_e, n_q = tw.shape
+        # Element blocks (E, a, b) as batched products over the points; the Biot coupling
+        # -∫ G : Grad δu p̂ and its transpose share one block.
+        k_uu = pm.grad_u_rows @ (_point_major(A) @ pm.grad_u).reshape(n_e, 5 * n_q, -1)
+        coupling = _point_major(G5 * tw)[..., None] * pm.phi_p[:, :, None, :]
+        k_up = -(pm.grad_u_rows @ coupling.reshape(n_e, 5 * n_q, -1))
+        seepage = (pm.grad_p @ _point_major(flux_tangent)) * _point_major(dt * kw)[..., None, None]
+        seepage_rows = np.ascontiguousarray(seepage.transpose(0, 2, 1, 3)).reshape(n_e, 3, -1)
+        k_pu = k_up.transpose(0, 2, 1) - seepage_rows @ pm.grad_u_stacked
+        darcy = _point_major(mobility * (dt * kw))
+        k_pp = -(pm.grad_p @ darcy @ pm.grad_p.transpose(0, 1, 3, 2)).sum(axis=1)
         if self.storage:
-            k_pp = k_pp - _contract(c.phi_p[:, None] * (self.storage * tw), c.phi_p[:, None])
+            stored = pm.phi_p * _point_major(self.storage * tw)[..., None]
+            k_pp = k_pp - np.einsum("EQa,EQb->Eab", stored, pm.phi_p)
         dGN = np.einsum("ijklFQ,jFQ->iklFQ", self._load.cofactor_tangent(kf), fa.normal)
         k_f = _contract(fa.phi_u, _apply(pairs_inner(dGN) * load_weight, fa.grad_u5))
         values = np.concatenate([m.ravel() for m in (k_uu, k_up, k_pu, k_pp, k_f)])
@@ -212,7 +251,8 @@ class PoroelasticKernel:
 def _gradient(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
     """H (3, 3, E, Q) from the (E, 9 Q, 12) gradient matrix and element values (12, E)."""
     n_e = matrix.shape[0]
-    return np.asarray((matrix @ values.T[:, :, None]).reshape(n_e, 3, 3, -1).transpose(1, 2, 0, 3))
+    H = (matrix @ values.T[:, :, None]).reshape(n_e, 3, 3, -1).transpose(1, 2, 0, 3)
+    return np.ascontiguousarray(H)  # what follows runs on contiguous memory
 
 
 def _apply(A: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -220,11 +260,6 @@ def _apply(A: np.ndarray, phi: np.ndarray) -> np.ndarray:
     fraction of einsum's time on these small blocks)."""
     product = np.moveaxis(A, (0, 1), (-2, -1)) @ np.moveaxis(phi, (0, 1), (-1, -2))
     return np.asarray(np.moveaxis(product, (-1, -2), (0, 1)))
-
-
-def _apply_t(phi: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """φ_a,m A_mj for every basis function a: (a, j, E, Q)."""
-    return np.asarray(np.einsum("amEQ,mjEQ->ajEQ", phi, A))
 
 
 def _contract(test: np.ndarray, trial: np.ndarray) -> np.ndarray:
