@@ -25,11 +25,13 @@ from simulator.protocol import Protocol, TimeSteps, segment_times
 class Loading:
     """``chambers_m``: (Z₀, Z₁) of each chamber, distal first, not overlapping;
     ``knots_t_s``: increasing times from 0; ``knots_pa``: the pressure of each chamber at
-    each knot, shape (knots, chambers); linear in between, held after the last knot."""
+    each knot, shape (knots, chambers); linear in between, held after the last knot;
+    ``period_s``: the program repeats with this period (a regimen's cycle), or None."""
 
     chambers_m: tuple[tuple[float, float], ...]
     knots_t_s: np.ndarray
     knots_pa: np.ndarray
+    period_s: float | None = None
 
     def __post_init__(self) -> None:
         if not self.chambers_m:
@@ -52,6 +54,8 @@ class Loading:
             raise SimulatorError(
                 "the pressure program needs one finite pressure per chamber and knot"
             )
+        if self.period_s is not None:
+            check_positive("the period", self.period_s)
 
     @property
     def n_chambers(self) -> int:

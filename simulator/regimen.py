@@ -127,4 +127,4 @@ class Regimen:
         all_t = (offsets[:, None] + times[None, :]).ravel()
         all_p = np.tile(cycle_p, (n, 1))
         keep = np.r_[True, np.diff(all_t) > 1e-9 * self.cycle_s]  # cycle ends = next starts
-        return Loading(self.chambers_m, all_t[keep], all_p[keep])
+        return Loading(self.chambers_m, all_t[keep], all_p[keep], period_s=self.cycle_s)

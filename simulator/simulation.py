@@ -240,6 +240,7 @@ def simulate(
         field_times_s=scenario.field_times_s,
         progress=progress,
         stop=stop,
+        period_s=loading.period_s,
     )
     t_s, u_r = np.array(history.t_s), np.array(history.control_u_r_m)
     t_rec, u_rec = resample(t_s, u_r)

@@ -20,9 +20,9 @@ GEOMETRY = Geometry.from_inputs(re_mm=90.0, r0_mm=60.0, b_mm=30.0, chamber_width
 STEPS = TimeSteps(max_s=8.0)
 
 
-def one_pressure_run(scenario: Scenario):
+def one_pressure_run(scenario: Scenario, period_s: float | None = None):
     """The section driven as before loadings existed: the protocol's P(t) on every loaded
-    facet."""
+    facet (``period_s``: the period its Newton predictor may use, as a regimen's does)."""
     g = scenario.geometry
     section = chamber_section(
         outer_radius_m=g.outer_radius_m,
@@ -36,7 +36,11 @@ def one_pressure_run(scenario: Scenario):
     stepper = TimeStepper(build_spaces(section), FORMULATIONS[scenario.model])
     protocol = scenario.protocol
     times = protocol.step_times(scenario.time_steps)
-    return stepper.run(times, lambda t: float(protocol.pressure_pa(np.asarray(t))))
+
+    def pressure(t: float) -> float:
+        return float(protocol.pressure_pa(np.asarray(t)))
+
+    return stepper.run(times, pressure, period_s=period_s)
 
 
 def assert_same_curves(result, history) -> None:
@@ -73,4 +77,5 @@ def test_a_one_chamber_regimen_is_the_chamber_test_at_its_pressure(model):
     common = dict(model=model, mesh="coarse", time_steps=STEPS)
     result = simulate(Scenario(GEOMETRY, regimen=regimen, **common))
     assert result.cycles == []  # a regimen's cycles are not chamber-test holds
-    assert_same_curves(result, one_pressure_run(Scenario(GEOMETRY, protocol=protocol, **common)))
+    chamber_test = Scenario(GEOMETRY, protocol=protocol, **common)
+    assert_same_curves(result, one_pressure_run(chamber_test, period_s=regimen.cycle_s))
