@@ -1,3 +1,3 @@
 """The simulator's version, reported in its JSON output."""
 
-__version__ = "0.3.0"
+__version__ = "0.3.1"
