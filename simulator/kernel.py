@@ -39,6 +39,7 @@ class Evaluation:
     residual: np.ndarray
     tangent: sp.csr_matrix | None
     linearise: Callable[[], sp.csr_matrix] | None = field(default=None, repr=False, compare=False)
+    dilatation: np.ndarray | None = None  # J − 1 (linear: tr ε) at the cell quadrature points
 
     def tangent_matrix(self) -> sp.csr_matrix:
         """The tangent at this state: the one assembled with the residual, or assembled now."""
@@ -137,9 +138,10 @@ class PoroelasticKernel:
         fm = self.formulation
         return np.asarray(fm.volume(fm.axisymmetric_kinematics(self.cell_gradient(x))))
 
-    def volume(self, x: np.ndarray) -> np.ndarray:
-        """The fluid content J − 1 + S p (linear: tr ε + S p) at the cell quadrature points."""
-        content = self.dilatation(x)
+    def volume(self, x: np.ndarray, dilatation: np.ndarray | None = None) -> np.ndarray:
+        """The fluid content J − 1 + S p (linear: tr ε + S p) at the cell quadrature points;
+        ``dilatation``: J − 1 at x where already known (an evaluation's)."""
+        content = self.dilatation(x) if dilatation is None else dilatation
         if self.storage:
             c = self.spaces.cells
             content = content + self.storage * np.einsum("aEQ,aE->EQ", c.phi_p, x[c.p_dofs])
@@ -186,7 +188,8 @@ class PoroelasticKernel:
         n_e = total_stress.shape[0]
         r_u = self._points.grad_u_rows @ total_stress.reshape(n_e, -1, 1)
         flux = np.einsum("ijEQ,jEQ->iEQ", mobility, g) * (dt * kw)
-        content = fm.volume(k) + self.storage * p
+        dilatation = fm.volume(k)
+        content = dilatation + self.storage * p
         r_p = -np.einsum("aEQ,EQ->aE", c.phi_p, (content - volume_prev) * tw) - np.einsum(
             "aiEQ,iEQ->aE", c.grad_p, flux
         )
@@ -204,7 +207,8 @@ class PoroelasticKernel:
             return self._tangent(k, kf, p, g, G, (factor, d_factor), mobility, load_weight, dt)
 
         matrix = linearise() if tangent else None
-        return Evaluation(r_full, self.spaces.restrict(r_full), matrix, linearise)
+        residual = self.spaces.restrict(r_full)
+        return Evaluation(r_full, residual, matrix, linearise, dilatation=np.asarray(dilatation))
 
     def _tangent(
         self,

@@ -194,11 +194,16 @@ class TimeStepper:
         pressure: Pressure,
         guess: np.ndarray,
         cuts: int = 0,
-    ) -> tuple[np.ndarray, float]:
-        """Solution at t1 from t0, cutting the step on failure; returns (x, outflow)."""
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """Solution at t1 from t0, cutting the step on failure; returns (x, outflow, J − 1 at
+        the cell quadrature points), the last from the converged evaluation."""
         try:
             x_new, evaluation = self._step(guess, volume_prev, pressure(t1), t1, t1 - t0)
-            return x_new, float(evaluation.residual_full[self.spaces.drained_p].sum())
+            dilatation = evaluation.dilatation
+            if dilatation is None:
+                dilatation = self.kernel.dilatation(x_new)
+            outflow = float(evaluation.residual_full[self.spaces.drained_p].sum())
+            return x_new, outflow, dilatation
         except SingularSystemError as error:
             raise SimulationFailedError(
                 f"{error}, at a chamber pressure of {_highest_mmhg(pressure, t1):.1f} mmHg",
@@ -221,11 +226,12 @@ class TimeStepper:
                     step_cuts=cuts,
                 ) from error
         mid = 0.5 * (t0 + t1)
-        x_mid, out_a = self._advance(x, volume_prev, t0, mid, pressure, x, cuts + 1)
-        x_end, out_b = self._advance(
-            x_mid, self.kernel.volume(x_mid), mid, t1, pressure, x_mid, cuts + 1
+        x_mid, out_a, dilatation_mid = self._advance(x, volume_prev, t0, mid, pressure, x, cuts + 1)
+        volume_mid = self.kernel.volume(x_mid, dilatation_mid)
+        x_end, out_b, dilatation = self._advance(
+            x_mid, volume_mid, mid, t1, pressure, x_mid, cuts + 1
         )
-        return x_end, out_a + out_b
+        return x_end, out_a + out_b, dilatation
 
     def _record(
         self, history: History, t: float, x: np.ndarray, dilatation: np.ndarray, outflow: float
@@ -289,12 +295,11 @@ class TimeStepper:
                 guess = x + periodic
             elif rate_prev is not None and np.allclose(rate, rate_prev, rtol=1e-9, atol=1e-9):
                 guess = x + (t1 - t0) / (t0 - t_before) * (x - x_prev)
-            x_new, outflow = self._advance(x, volume, t0, t1, pressure, guess)
+            x_new, outflow, dilatation = self._advance(x, volume, t0, t1, pressure, guess)
             if last_period is not None:
                 last_period.add(float(t1), x_new)
             x_prev, x, rate_prev = x, x_new, rate
-            volume = self.kernel.volume(x)
-            dilatation = self.kernel.dilatation(x)
+            volume = self.kernel.volume(x, dilatation)
             history.min_tissue_j = min(history.min_tissue_j, self._min_tissue_j(dilatation))
             history.max_closed_share = max(history.max_closed_share, self._closed(dilatation))
             self._record(history, float(t1), x, dilatation, history.outflow_m3[-1] + outflow)
