@@ -157,44 +157,68 @@ def quadratic_forms(rows: np.ndarray, noise: NoiseModel) -> np.ndarray:
     functionals R e of the noise e. Never less than the unpredictable part of the noise
     alone would give as white noise (the AR model may credit negative correlation with
     cancelling noise)."""
-    # In an orthonormal basis of the rows (R = L Qᵀ), so that the white-noise floor below
-    # does not depend on how the functionals are combined.
-    q, lower = np.linalg.qr(_transposed(rows))
-    forms = _orthonormal_forms(_transposed(q), noise)
-    result: np.ndarray = _transposed(lower) @ forms @ lower
-    return result
+    return FunctionalBasis.of(rows).forms(noise)
 
 
-def _orthonormal_forms(rows: np.ndarray, noise: NoiseModel) -> np.ndarray:
-    """``quadratic_forms`` of rows that are orthonormal."""
-    n = rows.shape[-1]
-    gamma = _padded(noise.autocovariance, n)
-    # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the rows, summed over the
-    # lags in the frequency domain (Parseval): Σ_k w_k F_i(k) F_j(k)* with w the real
-    # spectrum of the lag weights, one product of spectra instead of an inverse FFT per
-    # pair of rows.
-    size = _fft_size(n)
-    f = np.fft.rfft(rows, size)
-    weights = np.zeros(size)
-    weights[:n] = gamma
-    weights[size - n + 1 :] = gamma[1:][::-1]
-    spectrum = np.fft.rfft(weights).real / size
-    spectrum[1 : size // 2] *= 2  # the half-spectrum stands for the bins ±k
-    middle = ((f * spectrum) @ _transposed(np.conj(f))).real
-    gram = rows @ _transposed(rows)
-    white = noise.innovation_variance * gram
-    diagonal = np.diagonal(middle, axis1=1, axis2=2)
-    ratio = np.diagonal(white, axis1=1, axis2=2) / np.maximum(diagonal, 1e-300)
-    floor = np.maximum(1.0, np.max(ratio, axis=1))
-    result: np.ndarray = middle * floor[:, None, None]
-    # Rows longer than the known lags of a nearly periodic noise (a pulse aliased by the
-    # bins) can meet a truncated autocovariance that is no longer positive definite: there
-    # the long-run variance stands for every lag (the long-window limit).
-    broken = np.any(diagonal <= 0, axis=1) | ~np.all(np.isfinite(result), axis=(1, 2))
-    if np.any(broken):
-        long_run = max(float(gamma[0] + 2 * np.sum(gamma[1:])), float(gamma[0]))
-        result[broken] = long_run * gram[broken]
-    return result
+@dataclass(frozen=True)
+class FunctionalBasis:
+    """Stacks R (k × m × n) of weight rows in an orthonormal basis, R = L Qᵀ, with what
+    ``quadratic_forms`` needs of Q that does not depend on the noise (its spectra and Gram
+    matrix): the same functionals under several noise models pay for these once."""
+
+    lower: np.ndarray  # L of each stack (k × m × m)
+    orthonormal: np.ndarray  # Qᵀ (k × m × n)
+    spectra: np.ndarray  # the rows of Qᵀ, Fourier transformed (zero-padded to fft_size)
+    gram: np.ndarray  # Qᵀ Q (k × m × m), the identity to round-off
+    fft_size: int
+
+    @staticmethod
+    def of(rows: np.ndarray) -> FunctionalBasis:
+        # In an orthonormal basis of the rows, so that the white-noise floor of ``forms``
+        # does not depend on how the functionals are combined.
+        q, lower = np.linalg.qr(_transposed(rows))
+        orthonormal = _transposed(q)
+        size = _fft_size(orthonormal.shape[-1])
+        return FunctionalBasis(
+            lower=lower,
+            orthonormal=orthonormal,
+            spectra=np.fft.rfft(orthonormal, size),
+            gram=orthonormal @ q,
+            fft_size=size,
+        )
+
+    def forms(self, noise: NoiseModel) -> np.ndarray:
+        """``quadratic_forms`` of the rows under ``noise``."""
+        result: np.ndarray = _transposed(self.lower) @ self._orthonormal_forms(noise) @ self.lower
+        return result
+
+    def _orthonormal_forms(self, noise: NoiseModel) -> np.ndarray:
+        """``quadratic_forms`` of the orthonormal rows Qᵀ."""
+        n, size, f = self.orthonormal.shape[-1], self.fft_size, self.spectra
+        gamma = _padded(noise.autocovariance, n)
+        # Σ_l γ(|l|) Σ_t c_i(t) c_j(t + l), by FFT cross-correlation of the rows, summed over
+        # the lags in the frequency domain (Parseval): Σ_k w_k F_i(k) F_j(k)* with w the real
+        # spectrum of the lag weights, one product of spectra instead of an inverse FFT per
+        # pair of rows.
+        weights = np.zeros(size)
+        weights[:n] = gamma
+        weights[size - n + 1 :] = gamma[1:][::-1]
+        spectrum = np.fft.rfft(weights).real / size
+        spectrum[1 : size // 2] *= 2  # the half-spectrum stands for the bins ±k
+        middle = ((f * spectrum) @ _transposed(np.conj(f))).real
+        white = noise.innovation_variance * self.gram
+        diagonal = np.diagonal(middle, axis1=1, axis2=2)
+        ratio = np.diagonal(white, axis1=1, axis2=2) / np.maximum(diagonal, 1e-300)
+        floor = np.maximum(1.0, np.max(ratio, axis=1))
+        result: np.ndarray = middle * floor[:, None, None]
+        # Rows longer than the known lags of a nearly periodic noise (a pulse aliased by the
+        # bins) can meet a truncated autocovariance that is no longer positive definite:
+        # there the long-run variance stands for every lag (the long-window limit).
+        broken = np.any(diagonal <= 0, axis=1) | ~np.all(np.isfinite(result), axis=(1, 2))
+        if np.any(broken):
+            long_run = max(float(gamma[0] + 2 * np.sum(gamma[1:])), float(gamma[0]))
+            result[broken] = long_run * self.gram[broken]
+        return result
 
 
 def _stacked(*groups: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:

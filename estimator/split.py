@@ -44,13 +44,13 @@ from estimator.flags import Flag, cycle_name, minutes_seconds
 from estimator.recording import BinnedRecording
 from estimator.regression import (
     TUKEY_C,
+    FunctionalBasis,
     NoiseModel,
     RobustFit,
     influence_rows,
     line_absorption,
     median,
     noise_model,
-    quadratic_forms,
     restore_absorbed,
     robust_fits,
     robust_scale,
@@ -272,13 +272,19 @@ def split_test(
     # Which creeps are clearly curved is judged against the noise without anyone's curvature
     # (a curved creep's own departure from its line would otherwise pass for slow noise and
     # hide it); only those holds then enter the noise model less their quadratic component.
+    # The pool of holds and the functionals do not depend on which holds are curved:
+    # found once for both noise models.
     everyone = frozenset(p.hold.index for p in fitted)
-    psi_noise, residual_noise, noisier = _noise_models(fitted, everyone)
-    covariances, dof = _functional_covariances(fitted, psi_noise)
+    pool = _noise_pool(fitted)
+    functionals = _functionals(fitted)
+    psi_noise = _pooled_noise(pool, _psi, everyone)
+    covariances, dof = _functional_covariances(fitted, functionals, psi_noise)
     curved = _clearly_curved(fitted, covariances)
     if curved != everyone:
-        psi_noise, residual_noise, noisier = _noise_models(fitted, curved)
-        covariances, dof = _functional_covariances(fitted, psi_noise)
+        psi_noise = _pooled_noise(pool, _psi, curved)
+        covariances, dof = _functional_covariances(fitted, functionals, psi_noise)
+    residual_noise = _pooled_noise(pool, _kept_residuals, curved)
+    noisier = pool.noisier
     forms = iter(covariances)
     trends = iter(_trends([p.pause_end for p in fitted], residual_noise))
     drift = drift_uncertainty(correction.drift, residual_noise)
@@ -565,15 +571,23 @@ def _taper(points: int) -> np.ndarray:
     return weights
 
 
-def _noise_models(
-    prepared: Sequence[_Prepared], curved: frozenset[int] = frozenset()
-) -> tuple[NoiseModel, NoiseModel, dict[int, float]]:
-    """AR models of the creep fits' ψ(e) (for the sandwich) and of their residuals (for the
-    baseline), pooled over the holds; and, for a hold much noisier than the others (a
-    slip or movement the step search missed), the factor its variances are scaled by:
-    such a hold stays out of the pool, so that it cannot inflate the others'. The holds
-    in ``curved`` (indices) enter less their quadratic component: a clearly curved
-    creep's departure from its line is no noise."""
+@dataclass(frozen=True)
+class _NoisePool:
+    """The holds the noise models are pooled over, the AR orders they allow, the line
+    absorption kernel of each, and the holds left out as much noisier than the others
+    (with the factor their variances are scaled by)."""
+
+    pooled: tuple[_Prepared, ...]
+    lags: int
+    least: int
+    kernels: tuple[np.ndarray, ...]
+    noisier: dict[int, float]
+
+
+def _noise_pool(prepared: Sequence[_Prepared]) -> _NoisePool:
+    """The holds whose fits the noise models pool: for a hold much noisier than the others
+    (a slip or movement the step search missed), the factor its variances are scaled by;
+    such a hold stays out of the pool, so that it cannot inflate the others'."""
     scales = np.array([p.creep.scale for p in prepared])
     noisier: dict[int, float] = {}
     pooled = list(prepared)
@@ -585,24 +599,48 @@ def _noise_models(
         pooled = [p for p in prepared if p.hold.index not in noisier]
     lags = max((p.lags for p in pooled), default=0)
     least = max((p.least_lags for p in pooled), default=0)
-    kernels = [_absorption(p.creep.design.shape[0], lags + 1) for p in pooled]
+    kernels = tuple(_absorption(p.creep.design.shape[0], lags + 1) for p in pooled)
+    return _NoisePool(tuple(pooled), lags, least, kernels, noisier)
 
-    def seen(p: _Prepared, values: np.ndarray) -> np.ndarray:
+
+def _psi(p: _Prepared) -> np.ndarray:
+    return p.creep.psi
+
+
+def _kept_residuals(p: _Prepared) -> np.ndarray:
+    return p.creep.kept_residuals
+
+
+def _pooled_noise(
+    pool: _NoisePool, series: Callable[[_Prepared], np.ndarray], curved: frozenset[int]
+) -> NoiseModel:
+    """The AR model of one series of the pooled creep fits: ψ(e) (for the sandwich) or the
+    residuals (for the baseline), with the noise the lines absorbed given back. The holds
+    in ``curved`` (indices) enter less their quadratic component: a clearly curved creep's
+    departure from its line is no noise."""
+
+    def seen(p: _Prepared) -> np.ndarray:
+        values = series(p)
         return _without_curvature(values) if p.hold.index in curved else values
 
-    psi = noise_model([seen(p, p.creep.psi) for p in pooled], lags, least)
-    residuals = noise_model([seen(p, p.creep.kept_residuals) for p in pooled], lags, least)
-    return restore_absorbed(psi, kernels), restore_absorbed(residuals, kernels), noisier
+    model = noise_model([seen(p) for p in pool.pooled], pool.lags, pool.least)
+    return restore_absorbed(model, pool.kernels)
 
 
-def _functional_covariances(
-    prepared: Sequence[_Prepared], psi_noise: NoiseModel
-) -> tuple[np.ndarray, float]:
-    """For each hold (k × 4 × 4): the covariance of its intercept, slope, intercept − end
-    level (ΔC_d) and quadratic term, under the sandwich's noise model; and the degrees of
-    freedom those rest on (``_noise_dof``)."""
+@dataclass(frozen=True)
+class _Functionals:
+    """For each hold, the weights over its fitted bins of its intercept, slope, intercept −
+    end level (ΔC_d) and quadratic term (k × 4 × n), in the basis that their covariances
+    under a noise model are computed in."""
+
+    rows: np.ndarray
+    basis: FunctionalBasis
+
+
+def _functionals(prepared: Sequence[_Prepared]) -> _Functionals | None:
+    """The holds' functionals (``_Functionals``); None without a hold."""
     if not prepared:
-        return np.zeros((0, 4, 4)), math.inf
+        return None
     influence = influence_rows([p.creep for p in prepared])
     rows = np.zeros((len(prepared), 4, influence.shape[2]))
     rows[:, :2] = influence
@@ -611,7 +649,19 @@ def _functional_covariances(
         row[2] = row[0]
         row[2, :n] -= p.level_weights
         row[3, :n] = p.curvature_weights
-    forms = quadratic_forms(rows, psi_noise)
+    return _Functionals(rows, FunctionalBasis.of(rows))
+
+
+def _functional_covariances(
+    prepared: Sequence[_Prepared], functionals: _Functionals | None, psi_noise: NoiseModel
+) -> tuple[np.ndarray, float]:
+    """For each hold (k × 4 × 4): the covariance of its intercept, slope, intercept − end
+    level (ΔC_d) and quadratic term (``_functionals``), under the sandwich's noise model;
+    and the degrees of freedom those rest on (``_noise_dof``)."""
+    if functionals is None:
+        return np.zeros((0, 4, 4)), math.inf
+    rows = functionals.rows
+    forms = functionals.basis.forms(psi_noise)
     return forms, _noise_dof(prepared, psi_noise, forms[:, 1, 1], np.sum(rows[:, 1] ** 2, axis=1))
 
 
