@@ -16,11 +16,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from estimator.errors import AnalysisError
 from estimator.recording import Recording
-from estimator.regression import median, robust_scale
+from estimator.regression import median, robust_scale, running_medians
 from estimator.units import PA_PER_MMHG
 
 DEFAULT_PRESSURES_MMHG = (50.0, 80.0, 100.0, 120.0)
@@ -163,7 +162,7 @@ def _windows_from_circumference(t: np.ndarray, c: np.ndarray, width: float) -> l
     lag = max(1, round(STEP_WINDOW_S / width))
     if c.size <= 2 * lag:
         return []
-    smooth = median_filter(c, size=2 * round(SPIKE_FILTER_S / width / 2) + 1, mode="nearest")
+    smooth = running_medians(c, 2 * round(SPIKE_FILTER_S / width / 2) + 1)
     step = smooth[lag:] - smooth[:-lag]  # change over the next STEP_WINDOW_S
     noise = robust_scale(step)
     floor = STEP_NOISE_FACTOR * noise

@@ -490,6 +490,18 @@ def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.
     return np.asarray(0.5 * (ordered[rows, (counts - 1) // 2] + ordered[rows, counts // 2]))
 
 
+def running_medians(values: np.ndarray, size: int) -> np.ndarray:
+    """The median of each ``size`` (odd) consecutive values centred on each one, along the
+    last axis, the ends extended by their nearest value: ``scipy.ndimage.median_filter``
+    with ``mode="nearest"``, the same numbers (an odd window's median is one of its
+    values), by partial sorting of a sliding view (several times faster on the short
+    windows the analysis uses)."""
+    half = size // 2
+    padded = np.pad(values, [(0, 0)] * (values.ndim - 1) + [(half, half)], mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, size, axis=-1)
+    return np.asarray(np.partition(windows, half, axis=-1)[..., half])
+
+
 def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int = 0) -> NoiseModel:
     """The BIC-best AR(p) model, ``min_order`` ≤ p ≤ ``max_order``, of one or more stretches
     of the same stationary process, fitted by Burg's method over all of them at once (less

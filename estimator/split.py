@@ -32,7 +32,6 @@ from functools import lru_cache
 from typing import Any, TypeVar
 
 import numpy as np
-from scipy.ndimage import median_filter
 from scipy.signal.windows import tukey
 from scipy.stats import t as student_t
 
@@ -56,6 +55,7 @@ from estimator.regression import (
     robust_scale,
     row_medians,
     row_robust_scales,
+    running_medians,
     stacked_rows,
     trend_lines,
 )
@@ -549,7 +549,7 @@ def _artefacts(fit: RobustFit, width: float) -> int:
     if not fit.rejected:
         return 0
     size = 2 * round(ARTEFACT_WINDOW_S / width / 2) + 1
-    departure = fit.residuals - median_filter(fit.residuals, size=size, mode="nearest")
+    departure = fit.residuals - running_medians(fit.residuals, size)
     scale = max(robust_scale(departure), RESOLUTION_M)
     return int(np.count_nonzero(fit.outlying & (np.abs(departure) > TUKEY_C * scale)))
 

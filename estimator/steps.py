@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from estimator.regression import (
     NoiseModel,
@@ -29,6 +28,7 @@ from estimator.regression import (
     robust_fits,
     robust_scale,
     row_medians,
+    running_medians,
     stacked_rows,
 )
 from estimator.segments import Span
@@ -77,7 +77,7 @@ def detect_steps(t: np.ndarray, c: np.ndarray, spans: Sequence[Span], width: flo
     # All stretches at once, stacked and zero-padded: the padding never enters a window
     # that D uses (its medians end h bins inside each stretch).
     counts = np.count_nonzero(real, axis=1)
-    smooth = median_filter(r, size=(1, 2 * half + 1), mode="nearest")
+    smooth = running_medians(r, 2 * half + 1)
     # D at bin i (a step between i − 1 and i): the median over [i, i + 2h] minus the one
     # over [i − 2h − 1, i − 1].
     n = r.shape[1]

@@ -7,10 +7,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import toeplitz
+from scipy.ndimage import median_filter
 from scipy.signal import lfilter
 from scipy.signal.windows import tukey
 
-from estimator.regression import line_absorption, noise_model, restore_absorbed, robust_fit
+from estimator.regression import (
+    line_absorption,
+    noise_model,
+    restore_absorbed,
+    robust_fit,
+    running_medians,
+)
 
 
 def _design(n):
@@ -127,3 +134,22 @@ def test_white_noise_needs_only_the_degrees_of_freedom_back():
     restored = restore_absorbed(model, [line_absorption(np.ones(t.size), 1)] * len(fits))
     # The residuals of a line through n points keep (n − 2)/n of the variance.
     assert restored.autocovariance[0] == pytest.approx(model.autocovariance[0] * 40 / 38, rel=1e-3)
+
+
+@settings(max_examples=40)
+@given(
+    seed=st.integers(0, 10_000),
+    rows=st.integers(1, 4),
+    n=st.integers(1, 300),
+    half=st.integers(0, 8),
+    ties=st.booleans(),
+)
+def test_running_medians_are_the_nearest_mode_median_filter(seed, rows, n, half, ties):
+    rng = np.random.default_rng(seed)
+    values = rng.standard_normal((rows, n))
+    if ties:  # repeated values, as bins of a coarse gauge give
+        values = np.round(values, 1)
+    size = 2 * half + 1
+    expected = median_filter(values, size=(1, size), mode="nearest")
+    assert np.array_equal(running_medians(values, size), expected)
+    assert np.array_equal(running_medians(values[0], size), expected[0])
