@@ -254,9 +254,10 @@ def _least_squares(
     counts = np.maximum(np.count_nonzero(keep, axis=1), 1)
     means = np.sum(np.where(keep[..., None], powers, 0.0), axis=1) / counts[:, None]
     x = np.where(keep[..., None], powers - means[:, None, :], 0.0)
-    normal = np.einsum("plk,plm->km", x, x)
-    weights = np.einsum("km,plm->pkl", np.linalg.pinv(normal), x)
-    theta = np.einsum("pkl,pl->k", weights, c)
+    # Matrix products rather than einsum, whose generic loops cost several times more here.
+    flat = x.reshape(-1, x.shape[-1])
+    weights = np.swapaxes(x @ np.linalg.pinv(flat.T @ flat).T, 1, 2)
+    theta = np.sum(weights @ c[..., None], axis=0)[:, 0]
     return theta, weights
 
 

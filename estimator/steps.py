@@ -69,8 +69,8 @@ def detect_steps(t: np.ndarray, c: np.ndarray, spans: Sequence[Span], width: flo
     real, values = stacked_rows([c[s.bins] for s in usable])
     _, times = stacked_rows([t[s.bins] for s in usable])
     design = _quadratic(times, real)
-    normal = np.einsum("pni,pnj->pij", design, design)
-    coefficients = np.linalg.solve(normal, np.einsum("pni,pn->pi", design, values)[..., None])
+    columns = np.swapaxes(design, 1, 2)  # matrix products: einsum's loops cost more here
+    coefficients = np.linalg.solve(columns @ design, columns @ values[..., None])
     r = np.where(real, values - (design @ coefficients)[..., 0], 0.0)
     halves = np.array([0.5 * float(t[s.stop - 1] - t[s.start]) for s in usable])
     slopes = np.abs(coefficients[:, 1, 0]) / halves  # the quadratic's τ is over the half-length
