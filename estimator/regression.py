@@ -40,6 +40,7 @@ POINTS_PER_AR_TERM = 5
 IMPULSE_FACTOR = 4  # impulse response length, in multiples of the longest series
 RESTORE_ITERATIONS = 30
 RESTORE_TOLERANCE = 1e-3  # of γ(0): far below what the noise model itself can resolve
+PARTIAL_SORT_POSITIONS = 4  # row medians: partial sorting pays up to this many positions
 
 
 @dataclass(frozen=True)
@@ -483,9 +484,16 @@ def row_robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarra
 
 
 def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """The median of each row's real values (padding sorts last, as +inf). A full sort of
-    the rows: partial sorting about several positions at once costs more."""
-    ordered = np.sort(np.where(real, values, np.inf), axis=1)
+    """The median of each row's real values (padding sorts last, as +inf). Partial sorting
+    about the middle positions when the rows share a few lengths (the usual case: holds of
+    one protocol), several times faster on long rows; a full sort of the rows otherwise,
+    since partial sorting about many positions at once costs more."""
+    middle = np.unique(np.concatenate([(counts - 1) // 2, counts // 2]))
+    padded = np.where(real, values, np.inf)
+    if middle.size <= PARTIAL_SORT_POSITIONS and counts.min() >= 1:
+        ordered = np.partition(padded, middle, axis=1)
+    else:
+        ordered = np.sort(padded, axis=1)
     rows = np.arange(counts.size)
     return np.asarray(0.5 * (ordered[rows, (counts - 1) // 2] + ordered[rows, counts // 2]))
 

@@ -17,6 +17,8 @@ from estimator.regression import (
     robust_fits,
     robust_scale,
     robust_scales,
+    row_medians,
+    stacked_rows,
     trend_lines,
 )
 
@@ -89,6 +91,21 @@ def test_robust_scales_equal_the_scales_one_by_one(seed, sizes):
     rng = np.random.default_rng(seed)
     rows = [rng.standard_normal(n) * rng.uniform(0.1, 10) for n in sizes]
     np.testing.assert_allclose(robust_scales(rows), [robust_scale(r) for r in rows], rtol=1e-14)
+
+
+@settings(max_examples=40)
+@given(
+    seed=st.integers(0, 10_000),
+    sizes=st.lists(st.integers(1, 400), min_size=1, max_size=8),
+    shared=st.booleans(),
+)
+def test_row_medians_are_each_rows_median(seed, sizes, shared):
+    # Rows of one length (partial sorting) or of many (a full sort): the same medians.
+    rng = np.random.default_rng(seed)
+    rows = [np.round(rng.standard_normal(sizes[0] if shared else n), 2) for n in sizes]
+    real, values = stacked_rows(rows)
+    found = row_medians(values, real, np.count_nonzero(real, axis=1))
+    assert np.array_equal(found, [np.median(r) for r in rows])
 
 
 @settings(max_examples=10)
