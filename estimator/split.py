@@ -374,11 +374,13 @@ class _FitWindow:
 @dataclass(frozen=True)
 class _Reference:
     """C_0: the baseline before the test's first hold, the number of averaged points it
-    rests on and its mean time; ``level_m`` None when the test has none."""
+    rests on, its mean time and its variance under the noise model (the same for every
+    hold: computed once); ``level_m`` None when the test has none."""
 
     level_m: float | None
     points: int = 0
     t_s: float = math.nan
+    variance_m2: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -722,7 +724,9 @@ def _reference(
     p = prepared[first]
     if holds[first].starts_loaded or not isinstance(p, _Prepared):
         return _Reference(None)
-    return _Reference(p.baseline_m, p.baseline_points, p.baseline_t_s)
+    return _Reference(
+        p.baseline_m, p.baseline_points, p.baseline_t_s, noise.variance_of_mean(p.baseline_points)
+    )
 
 
 def _finish(
@@ -741,6 +745,8 @@ def _finish(
     drift, steps = correction.drift, correction.steps
 
     def spanned(t0: float, t1: float) -> float:  # variance the drift and steps add over it
+        if not steps:  # the usual case: no step to add
+            return shared.drift.change_variance(drift, t0, t1)
         between = steps_between(steps, t0, t1)
         return shared.drift.change_variance(drift, t0, t1) + float(
             np.sum(shared.step_variances[between])
@@ -761,11 +767,7 @@ def _finish(
     else:
         ref_t = reference.t_s
         drop = reference.level_m - intercept
-        drop_var = (
-            noise.variance_of_mean(reference.points)
-            + intercept_var
-            + spanned(reference.t_s, hold.t_plateau_s)
-        )
+        drop_var = reference.variance_m2 + intercept_var + spanned(reference.t_s, hold.t_plateau_s)
     drained = intercept - p.level_m
     drained_s = p.level_t_s - hold.t_plateau_s
     drained_var = covariance[2, 2] + spanned(hold.t_plateau_s, p.level_t_s)
