@@ -110,8 +110,11 @@ def _quadratic(t: np.ndarray, real: np.ndarray) -> np.ndarray:
     zero rows on the padding."""
     first = t[:, :1]
     last = np.max(np.where(real, t, -np.inf), axis=1, keepdims=True)
-    tau = (t - 0.5 * (first + last)) / np.maximum(0.5 * (last - first), 1e-9)
-    return np.where(real[..., None], np.stack([np.ones_like(tau), tau, tau * tau], axis=-1), 0.0)
+    tau = np.where(real, (t - 0.5 * (first + last)) / np.maximum(0.5 * (last - first), 1e-9), 0.0)
+    design = np.empty((*tau.shape, 3))
+    design[..., 0], design[..., 1] = real, tau  # filled in place: no stack, no masked copy
+    np.multiply(tau, tau, out=design[..., 2])
+    return design
 
 
 def _located(r: np.ndarray, peak: int, half: int) -> int:
