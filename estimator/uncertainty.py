@@ -44,6 +44,8 @@ def core_radii(geometry: Geometry, r0_uncertainty_m: float, loaded_radius_m: Any
     r0 = geometry.core_radius_m
     high = r0 + np.minimum(r0_uncertainty_m, CORE_CAP * (np.asarray(loaded_radius_m) - r0))
     low = max(r0 - r0_uncertainty_m, 1e-3 * r0)
+    if high.ndim == 0:  # one loaded radius (each cycle's intervals): no broadcasting needed
+        return np.array([low, r0, high])
     return np.stack(np.broadcast_arrays(low, r0, high), axis=-1)
 
 
