@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from estimator.regression import (
     NoiseModel,
@@ -29,6 +28,7 @@ from estimator.regression import (
     robust_fits,
     robust_scale,
     row_medians,
+    running_medians,
     stacked_rows,
 )
 from estimator.segments import Span
@@ -69,15 +69,15 @@ def detect_steps(t: np.ndarray, c: np.ndarray, spans: Sequence[Span], width: flo
     real, values = stacked_rows([c[s.bins] for s in usable])
     _, times = stacked_rows([t[s.bins] for s in usable])
     design = _quadratic(times, real)
-    normal = np.einsum("pni,pnj->pij", design, design)
-    coefficients = np.linalg.solve(normal, np.einsum("pni,pn->pi", design, values)[..., None])
+    columns = np.swapaxes(design, 1, 2)  # matrix products: einsum's loops cost more here
+    coefficients = np.linalg.solve(columns @ design, columns @ values[..., None])
     r = np.where(real, values - (design @ coefficients)[..., 0], 0.0)
     halves = np.array([0.5 * float(t[s.stop - 1] - t[s.start]) for s in usable])
     slopes = np.abs(coefficients[:, 1, 0]) / halves  # the quadratic's τ is over the half-length
     # All stretches at once, stacked and zero-padded: the padding never enters a window
     # that D uses (its medians end h bins inside each stretch).
     counts = np.count_nonzero(real, axis=1)
-    smooth = median_filter(r, size=(1, 2 * half + 1), mode="nearest")
+    smooth = running_medians(r, 2 * half + 1)
     # D at bin i (a step between i − 1 and i): the median over [i, i + 2h] minus the one
     # over [i − 2h − 1, i − 1].
     n = r.shape[1]
@@ -110,8 +110,11 @@ def _quadratic(t: np.ndarray, real: np.ndarray) -> np.ndarray:
     zero rows on the padding."""
     first = t[:, :1]
     last = np.max(np.where(real, t, -np.inf), axis=1, keepdims=True)
-    tau = (t - 0.5 * (first + last)) / np.maximum(0.5 * (last - first), 1e-9)
-    return np.where(real[..., None], np.stack([np.ones_like(tau), tau, tau * tau], axis=-1), 0.0)
+    tau = np.where(real, (t - 0.5 * (first + last)) / np.maximum(0.5 * (last - first), 1e-9), 0.0)
+    design = np.empty((*tau.shape, 3))
+    design[..., 0], design[..., 1] = real, tau  # filled in place: no stack, no masked copy
+    np.multiply(tau, tau, out=design[..., 2])
+    return design
 
 
 def _located(r: np.ndarray, peak: int, half: int) -> int:
