@@ -109,6 +109,19 @@ def _measurements_of_a_patient() -> Select[*tuple[Any, ...]]:
 MEASUREMENTS_OF_A_PATIENT = _measurements_of_a_patient()
 
 
+def _measured(row: Row[Any]) -> dict[str, Any]:
+    """A measurement's fields read from a row of the measurement queries."""
+    return {
+        "visit_id": row.visit_id,
+        "recording_id": row.recording_id,
+        "run_id": row.run_id,
+        "limb": row.limb,
+        "affected": row.affected,
+        **headline_values(row),
+        "source": row.reported_source,
+    }
+
+
 def patient_measurements(session: Session, patient_id: int) -> list[Measurement]:
     """Every limb measurement of the patient: per recording its reported run, and within
     a visit the newest recording of each limb; each with its run's latest succeeded
@@ -116,16 +129,7 @@ def patient_measurements(session: Session, patient_id: int) -> list[Measurement]
     rows = session.execute(MEASUREMENTS_OF_A_PATIENT, {"patient_id": patient_id}).all()
     # Later rows overwrite earlier ones: within a visit, the newest recording of a limb wins.
     by_visit_limb = {
-        (row.visit_id, row.limb): Measurement(
-            visit_id=row.visit_id,
-            recording_id=row.recording_id,
-            run_id=row.run_id,
-            limb=row.limb,
-            affected=row.affected,
-            **headline_values(row),
-            source=row.reported_source,
-            calibrated=calibrated_point(row),
-        )
+        (row.visit_id, row.limb): Measurement(**_measured(row), calibrated=calibrated_point(row))
         for row in rows
     }
     return list(by_visit_limb.values())
@@ -394,16 +398,7 @@ def course_summaries(
     last_visit = {row.patient_id: row for row in session.execute(last_visits, ids)}
     by_patient: dict[int, dict[str, list[OrderedMeasurement]]] = {}
     for row in session.execute(course_ends, ids):
-        measurement = OrderedMeasurement(
-            visit_order=row.visit_order,
-            visit_id=row.visit_id,
-            recording_id=row.recording_id,
-            run_id=row.run_id,
-            limb=row.limb,
-            affected=row.affected,
-            **headline_values(row),
-            source=row.reported_source,
-        )
+        measurement = OrderedMeasurement(visit_order=row.visit_order, **_measured(row))
         # In time order: the first and the last (one row where the limb was measured once).
         by_patient.setdefault(row.patient_id, {}).setdefault(row.limb, []).append(measurement)
     summaries = {}
