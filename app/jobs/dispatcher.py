@@ -33,6 +33,8 @@ _creating = threading.Lock()
 
 # A row that has waited this long without being handed to a queue was missed.
 DISPATCH_GRACE = timedelta(seconds=10)
+# How long stopping waits for a sweep under way (one sweep is a few short transactions).
+SWEEPER_JOIN_TIMEOUT_S = 30.0
 
 
 class Dispatcher:
@@ -172,6 +174,9 @@ class InProcessDispatcher(Dispatcher):
         self._stopping.set()
         for executor in self._executors.values():
             executor.shutdown(wait=True, cancel_futures=True)
+        # A sweep under way finishes first: its database may go right after this returns.
+        if self._sweeper is not None:
+            self._sweeper.join(timeout=SWEEPER_JOIN_TIMEOUT_S)
 
     def wait_idle(self) -> None:
         """Block until every job handed over so far has finished, and what they queued in

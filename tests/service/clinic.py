@@ -11,6 +11,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 from app.core.config import Settings
@@ -81,6 +82,12 @@ class Clinic:
 
 
 def stop_dispatcher(client: TestClient) -> None:
-    dispatcher = getattr(client.app.state, "dispatcher", None)
+    stop_app_dispatcher(client.app)
+
+
+def stop_app_dispatcher(app: FastAPI) -> None:
+    """Stop the app's in-process jobs and sweeper, if it started them, before its database
+    goes."""
+    dispatcher = getattr(app.state, "dispatcher", None)
     if dispatcher is not None:
         dispatcher.stop()

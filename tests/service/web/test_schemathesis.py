@@ -18,6 +18,7 @@ from app.core.migrate import upgrade_database
 from app.identity.roles import Role
 from app.main import API_PREFIX, create_app
 from tests.service.accounts import ROLE_SETS, add_user, log_in, next_client_address
+from tests.service.clinic import stop_app_dispatcher
 from tests.support.services import (
     create_scratch_database,
     drop_scratch_database,
@@ -86,9 +87,11 @@ def fuzz_url() -> Iterator[str]:
 
 
 @pytest.fixture(scope="module")
-def fuzz_app(fuzz_url: str, tmp_path_factory: pytest.TempPathFactory) -> FastAPI:
+def fuzz_app(fuzz_url: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[FastAPI]:
     data_dir = tmp_path_factory.mktemp("fuzz-data")
-    return create_app(Settings(database_url=fuzz_url, data_dir=data_dir, seed_demo=False))
+    app = create_app(Settings(database_url=fuzz_url, data_dir=data_dir, seed_demo=False))
+    yield app
+    stop_app_dispatcher(app)  # its sweeper must not outlive the fuzz database
 
 
 @pytest.fixture(scope="module")
