@@ -39,6 +39,10 @@ def json_value(value: Any) -> Any:
     return value
 
 
+# Parameters that page through a read rather than narrow it.
+PAGING_PARAMETERS = frozenset({"limit", "offset", "page"})
+
+
 def redaction_marker(value: Any) -> str:
     """What the audit trail keeps of an identifying value: its length, never its text."""
     return f"[redacted: {len(str(value))} characters]"
@@ -57,6 +61,14 @@ class AuditedQuery:
 
     values: Mapping[str, Any]
     readable: Collection[str] = field(default_factory=frozenset)
+
+    def filters(self) -> list[str]:
+        """The names of the parameters given that narrow the read (not its paging)."""
+        return [
+            name
+            for name, value in self.values.items()
+            if value is not None and name not in PAGING_PARAMETERS
+        ]
 
     def stored(self) -> dict[str, Any] | None:
         """The row's ``query``: readable values as JSON, the others redacted; None if empty."""
@@ -103,15 +115,15 @@ def record_read(
     actor: Actor | None,
     entity_type: str,
     route: str,
-    filters: Iterable[str] = (),
     patient_id: int | None = None,
     action: str = "view",
     query: AuditedQuery | None = None,
 ) -> AuditEvent:
     """One row for a read of a list that is not patient records (the audit log, the users)
-    or for a refused request: the route and the names of the filters used in its detail;
-    their values only in ``query``, redacted where they may identify."""
-    used = sorted(filters)
+    or for a refused request: the route and the names of the filters used (``query``'s
+    parameters given, paging aside) in its detail; their values only in ``query``,
+    redacted where they may identify."""
+    used = sorted(query.filters()) if query is not None else []
     detail = route + (f" filtered by {', '.join(used)}" if used else "")
     return record_event(
         session,

@@ -50,16 +50,9 @@ def list_audit_events(
     events, total = list_events(session=session, query=query, limit=limit, offset=offset)
     named = {"user_id": user_id, "patient_id": patient_id, "action": action,
              "entity_type": entity_type, "since": since, "until": until}  # fmt: skip
-    filters = [name for name, value in named.items() if value is not None]
-    route = "GET /api/v1/audit-events"
     asked = AuditedQuery({**named, "limit": limit, "offset": offset}, READABLE_PARAMETERS)
     record_read(
-        session,
-        actor=admin,
-        entity_type="audit_log",
-        route=route,
-        filters=filters,
-        query=asked,
+        session, actor=admin, entity_type="audit_log", route="GET /api/v1/audit-events", query=asked
     )
     session.commit()
     items = [audit_event_out(event, reader_is_clinical=admin.is_clinical) for event in events]

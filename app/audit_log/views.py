@@ -174,7 +174,6 @@ def audit_page(
         actor=admin,
         entity_type="audit_log",
         route="GET /admin/audit",
-        filters=used,
         query=asked,
     )
     session.commit()
