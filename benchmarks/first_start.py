@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -25,22 +24,10 @@ from pathlib import Path
 
 import httpx
 
+from tests.support.services import free_port, port_open
+
 CHAMBERLAB = Path(sys.executable).parent / "chamberlab"
 TIMEOUT_S = 120.0
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
-def port_open(port: int) -> bool:
-    try:
-        with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-            return True
-    except OSError:
-        return False
 
 
 def cpu_seconds(pid: int) -> float:
@@ -84,7 +71,7 @@ def timed_start(directory: Path, label: str, *, first: bool) -> tuple[float, flo
     reader = threading.Thread(target=echo, daemon=True)
     reader.start()
     try:
-        while not port_open(port):
+        while not port_open("127.0.0.1", port, timeout_s=0.2):
             if server.poll() is not None or time.perf_counter() - started > TIMEOUT_S:
                 raise SystemExit(f"the server did not open port {port}")
             time.sleep(0.02)

@@ -44,7 +44,6 @@ import io
 import os
 import random
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -82,6 +81,7 @@ from tests.support.services import (
     drop_scratch_database,
     ensure_postgres,
     ensure_redis,
+    free_port,
     redis_url,
 )
 
@@ -307,12 +307,6 @@ def log_in(base_url: str, email: str) -> httpx.Client:
         headers={"Authorization": f"Bearer {response.json()['token']}"},
         timeout=REQUEST_TIMEOUT_S,
     )
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 def stop_group(process: subprocess.Popen[bytes]) -> None:

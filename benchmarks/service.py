@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import os
 import random
-import socket
 import statistics
 import sys
 import tempfile
@@ -51,6 +50,7 @@ from tests.support.services import (
     drop_scratch_database,
     ensure_postgres,
     ensure_redis,
+    free_port,
     redis_url,
 )
 
@@ -110,9 +110,7 @@ def bench_reads(client: TestClient, headers: dict, patient_ids: list[int], reque
 @contextmanager
 def served(app: FastAPI) -> Iterator[str]:
     """The app on a loopback port (uvicorn in a thread); yields its base URL."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
+    port = free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()

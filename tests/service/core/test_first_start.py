@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -12,22 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.services import free_port, port_open
+
 REPO = Path(__file__).resolve().parents[3]
 CHAMBERLAB = Path(sys.executable).parent / "chamberlab"
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
-def answers(port: int) -> bool:
-    try:
-        with socket.create_connection(("127.0.0.1", port), timeout=1):
-            return True
-    except OSError:
-        return False
 
 
 def test_make_run_passes_port_and_host_to_serve() -> None:
@@ -73,7 +60,7 @@ def test_the_first_start_prints_its_steps_and_the_address_once_it_answers(
             lines.append(line.strip())
             if "serving on" in line:
                 # Printed only once the port takes connections.
-                assert answers(port)
+                assert port_open("127.0.0.1", port, timeout_s=1.0)
                 break
             assert time.monotonic() < deadline, lines
         for line in server.stdout:  # the seeding goes on after the banner

@@ -16,14 +16,13 @@ import pytest
 
 from app.recordings.file_check import HELPER_PROCESSES
 from tests.support.leftovers import descendants, still_alive
+from tests.support.services import free_port
 
 STARTUP_TIMEOUT_S = 240.0  # a busy shared host starts the server slowly
 
 
 def start_server(root: Path, **settings: str) -> tuple[subprocess.Popen[bytes], str]:
     """``chamberlab serve`` in the embedded mode under ``root``, with extra ``settings``."""
-    from tests.reliability.private_services import free_port
-
     port = free_port()
     environment = {
         **{k: v for k, v in os.environ.items() if not k.startswith("CHAMBERLAB_")},
