@@ -18,7 +18,9 @@ from tests.service.clinic import Clinic
 
 # Far more than the normal files need to read, far less than the slow one does.
 TIME_LIMIT_S = 1.5
-SLOW_ROWS = 60_000  # several seconds of processor in openpyxl
+# About 4.7 s of openpyxl on a quiet machine, three times the limit (60,000 rows took
+# 1.4-1.8 s, too near it: a quiet run read them in time).
+SLOW_ROWS = 150_000
 SEEDS = itertools.count(1000)
 
 
