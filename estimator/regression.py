@@ -227,6 +227,8 @@ def _stacked(*groups: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray
     first axis differing between fits) stacked into one, zero-padded at the end."""
     counts = np.array([a.shape[0] for a in groups[0]])
     real = np.arange(counts.max()) < counts[:, None]
+    if counts.min() == counts.max():  # one length (the usual case): nothing to pad
+        return real, [np.stack(arrays).astype(float, copy=False) for arrays in groups]
     stacked = []
     for arrays in groups:
         padded = np.zeros(real.shape + arrays[0].shape[1:])
@@ -572,7 +574,9 @@ def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel
     γ(l) = σ² Σ_j h_j h_{j+l} over the impulse response h of 1/A(z), long enough to decay."""
     length = IMPULSE_FACTOR * (count + 1)
     impulse = lfilter([1.0], polynomial, np.eye(1, length).ravel())
-    size = _fft_size(length)
+    # Room for the lags kept, not for all of the impulse's own: the circular correlation
+    # then equals the linear one at lags below ``count``.
+    size = 1 << int(np.ceil(np.log2(length + count)))
     spectrum = np.fft.rfft(impulse, size)
     gamma = variance * np.fft.irfft(np.abs(spectrum) ** 2, size)[:count]
     return NoiseModel(gamma, variance, polynomial.size - 1)
