@@ -92,6 +92,7 @@ def make_client(make_settings: Callable[..., Settings]) -> Iterator[Callable[...
 
     yield make
     for client in clients:
+        stop_dispatcher(client)  # a sweeper of its own must not outlive its database
         client.close()
 
 
