@@ -50,7 +50,8 @@ class Settings(BaseSettings):
     # A running job's lease on its row, renewed by a heartbeat every sixth of it; the sweeper
     # requeues a run whose lease has expired (its worker is gone), whatever its time limit.
     job_lease_s: int = Field(default=30, ge=2)
-    # Simulations one user may have queued or running at once; more get 429.
+    # Simulations and treatment plans (one queue) one user may have queued or running at
+    # once; more get 429.
     simulations_per_user: int = Field(default=3, ge=1)
     seed_demo: bool = True
     # After every succeeded analysis: nothing, a check against the model, or a calibration.

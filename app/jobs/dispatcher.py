@@ -24,6 +24,7 @@ from app.core.config import Settings
 from app.core.db import session_factory, utcnow
 from app.jobs.celery_config import QueueSettings, create_celery_app, queue_names
 from app.jobs.kind import JobContext, JobKind
+from app.jobs.quota import QueueQuota
 from app.jobs.runner import INFRASTRUCTURE_ERRORS, run_claimed
 from app.jobs.sweeper import SweepReport, sweep
 from app.recordings.storage import RawFileStore
@@ -68,6 +69,10 @@ class Dispatcher:
             # The rows are queued and sent; unmarked, the sweeper only sends them once more.
             log.warning("could not mark %ss %s as sent; the sweeper will resend", kind.noun, sent)
         return sent
+
+    def quota(self, kind: JobKind) -> QueueQuota:
+        """A user's share of ``kind``'s queue, over every kind sent to it."""
+        return QueueQuota.of(self.kinds, kind.queue, self.settings.simulations_per_user)
 
     def registered(self, kind: JobKind) -> JobKind:
         """The kind as the registry lists it, with its follow-up (a domain names its kind

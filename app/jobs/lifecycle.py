@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any, Generic, TypeVar, cast
 
-from sqlalchemy import CursorResult, or_, select, true, update
+from sqlalchemy import CursorResult, func, or_, select, true, update
 from sqlalchemy.orm import Session
 
 from app.audit.service import Actor
@@ -48,6 +48,19 @@ class RunLifecycle(Generic[RowT]):
         session.add(row)
         session.flush()
         return row
+
+    def unfinished_of(self, session: Session, user_id: int) -> int:
+        """How many of ``user_id``'s rows are queued or running."""
+        m = self.model
+        count = session.scalar(
+            select(func.count())
+            .select_from(m)
+            .where(
+                m.requested_by_id == user_id,
+                m.status.in_((RunStatus.QUEUED.value, RunStatus.RUNNING.value)),
+            )
+        )
+        return int(count or 0)
 
     def claim(
         self, session: Session, run_id: int, *, lease: timedelta = DEFAULT_LEASE

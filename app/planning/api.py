@@ -27,7 +27,13 @@ def request_plan(
     dispatcher: DispatcherDep,
 ) -> PlanRead:
     """Queue the prediction of up to three regimens on the leg's tissue values."""
-    row = service.create_plan(session=session, patient_id=patient_id, data=body, user=user)
+    row = service.create_plan(
+        session=session,
+        patient_id=patient_id,
+        data=body,
+        user=user,
+        quota=dispatcher.quota(PLAN_JOB),
+    )
     dispatcher.dispatch(PLAN_JOB, [row.id])
     session.refresh(row)
     return PlanRead.model_validate(row)

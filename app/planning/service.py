@@ -20,6 +20,7 @@ from app.audit.service import record_event
 from app.core.errors import NotFoundError, UnprocessableError
 from app.identity.models import User
 from app.jobs.lifecycle import RunLifecycle
+from app.jobs.quota import QueueQuota
 from app.patients.service import get_patient
 from app.planning.models import TreatmentPlan
 from app.planning.schemas import PlanCreate
@@ -115,13 +116,21 @@ def tissue_values(session: Session, run: AnalysisRun, choice: str) -> dict[str, 
 
 
 def create_plan(
-    *, session: Session, patient_id: int, data: PlanCreate, user: User
+    *,
+    session: Session,
+    patient_id: int,
+    data: PlanCreate,
+    user: User,
+    quota: QueueQuota | None = None,
 ) -> TreatmentPlan:
     """A new queued plan for the patient's leg (404 for a patient the user may not see,
-    422 without tissue values to plan with); audited, commits."""
+    422 without tissue values to plan with, 429 when the user already has as many jobs on
+    the simulation queue as ``quota`` allows); audited, commits."""
     patient = get_patient(session=session, patient_id=patient_id, user=user)
     run = reported_analysis(session, patient.id, data.leg)
     tissue = tissue_values(session, run, data.tissue)
+    if quota is not None:
+        quota.check(session, user)
     row = LIFECYCLE.queue(
         session,
         requested_by=user,

@@ -13,6 +13,7 @@ from app.core.schemas import EntityId
 from app.identity.deps import ClinicalUser
 from app.identity.models import User
 from app.jobs.dispatcher import DispatcherDep
+from app.jobs.quota import QueueQuotaError
 from app.patients.models import Patient
 from app.patients.service import view_patient
 from app.planning import service
@@ -86,10 +87,17 @@ def request_plan(
     patient = view_patient(session=session, patient_id=patient_id, user=user)
     try:
         row = service.create_plan(
-            session=session, patient_id=patient.id, data=plan_create(form), user=user
+            session=session,
+            patient_id=patient.id,
+            data=plan_create(form),
+            user=user,
+            quota=dispatcher.quota(PLAN_JOB),
         )
     except PlanFormError as invalid:
         return _page(request, user, patient, form, errors=invalid.errors, status_code=422)
+    except QueueQuotaError as busy:
+        session.rollback()
+        return _page(request, user, patient, form, errors={"form": busy.message}, status_code=429)
     except UnprocessableError as refused:
         session.rollback()
         return _page(

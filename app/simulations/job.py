@@ -98,7 +98,7 @@ def queue_simulation(
         parameters=parameters,
         user=user,
         recording_id=recording_id,
-        quota=dispatcher.settings.simulations_per_user,
+        quota=dispatcher.quota(SIMULATION_JOB),
     )
     dispatcher.dispatch(SIMULATION_JOB, [row.id])
     session.refresh(row)

@@ -15,10 +15,11 @@ from sqlalchemy.orm import Session
 from app.analysis.models import AnalysisRun
 from app.analysis.service import get_run
 from app.audit.service import record_event
-from app.core.errors import ConflictError, DomainError, NotFoundError, UnprocessableError
+from app.core.errors import ConflictError, NotFoundError, UnprocessableError
 from app.identity.models import User
 from app.jobs.lifecycle import RunLifecycle
 from app.jobs.models import RunStatus
+from app.jobs.quota import QueueQuota
 from app.recordings.models import Recording
 from app.simulations.models import SimulationKind, SimulationRun
 from app.simulations.parameters import SimulationParameters
@@ -42,28 +43,6 @@ def check_simulable(run: AnalysisRun, kind: SimulationKind) -> None:
         )
 
 
-class SimulationQuotaError(DomainError, status_code=429, code="too_many_simulations"):
-    """A user already has as many simulations waiting or running as one may."""
-
-
-def check_quota(session: Session, user: User, quota: int) -> None:
-    """Refuse one more simulation of ``user`` when ``quota`` of theirs are queued or running:
-    each takes minutes of a simulation worker, which every clinician shares."""
-    unfinished = session.scalar(
-        select(func.count())
-        .select_from(SimulationRun)
-        .where(
-            SimulationRun.requested_by_id == user.id,
-            SimulationRun.status.in_((RunStatus.QUEUED.value, RunStatus.RUNNING.value)),
-        )
-    )
-    if unfinished is not None and unfinished >= quota:
-        raise SimulationQuotaError(
-            f"you already have {unfinished} simulations queued or running (at most {quota} "
-            "at a time); wait until one has finished, then ask again"
-        )
-
-
 def create_simulation(
     *,
     session: Session,
@@ -71,12 +50,12 @@ def create_simulation(
     parameters: SimulationParameters,
     user: User | None,
     recording_id: int | None = None,
-    quota: int | None = None,
+    quota: QueueQuota | None = None,
 ) -> SimulationRun:
     """A new queued simulation of a succeeded analysis run (of ``recording_id``, when given:
     404 otherwise); audited, commits. Without a user, requested by the service itself
     (the automatic simulation after an analysis). With a ``quota``, 429 when the user
-    already has that many queued or running."""
+    already has as many jobs on the simulation queue as it allows."""
     visit: Visit | None = None
     run: AnalysisRun | None
     if user is not None:
@@ -89,7 +68,7 @@ def create_simulation(
         raise NotFoundError(f"analysis run {analysis_run_id} not found")
     check_simulable(run, parameters.kind)
     if user is not None and quota is not None:
-        check_quota(session, user, quota)
+        quota.check(session, user)
     row = LIFECYCLE.queue(
         session,
         requested_by=user,

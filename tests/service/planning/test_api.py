@@ -8,11 +8,12 @@ from __future__ import annotations
 import copy
 
 import pytest
-from sqlalchemy import select
+from sqlalchemy import select, update
 
 from app.audit.models import AuditEvent
 from app.jobs.dispatcher import app_dispatcher
 from app.main import API_PREFIX
+from app.planning.models import TreatmentPlan
 from tests.service.simulations.conftest import SimulationClinic
 
 REGIMEN = {
@@ -106,3 +107,40 @@ def test_admins_read_but_do_not_plan_and_a_leg_without_analysis_is_refused(analy
     assert refused.status_code == 422 and "right leg" in refused.text
     refused = post(analysed, {**PLAN, "tissue": "calibrated"})
     assert refused.status_code == 422 and "calibration" in refused.text
+
+
+def test_plans_and_simulations_share_one_quota_of_the_simulation_workers(analysed):
+    clinic = analysed.clinic
+    quota = clinic.settings.simulations_per_user
+    accepted = [post(analysed, PLAN) for _ in range(quota)]
+    assert [a.status_code for a in accepted] == [202] * quota, accepted[0].text
+    ids = [a.json()["id"] for a in accepted]
+    app_dispatcher(clinic.client.app).wait_idle()
+    with analysed.context.sessions() as session:  # as if none had finished yet
+        session.execute(
+            update(TreatmentPlan).where(TreatmentPlan.id.in_(ids)).values(status="queued")
+        )
+        session.commit()
+
+    refused = post(analysed, PLAN)
+    assert refused.status_code == 429, refused.text
+    assert f"at most {quota} at a time" in refused.json()["detail"]
+    simulation = clinic.client.post(
+        f"{API_PREFIX}/analysis-runs/{analysed.analysis['id']}/simulations",
+        json={"kind": "check", "skin_modulus_mpa": 0.25, "mesh": "coarse"},
+        headers=clinic.headers("clinician"),
+    )
+    assert simulation.status_code == 429, simulation.text  # no way around it by simulating
+    assert post(analysed, PLAN, role="therapist").status_code == 202  # another user's quota
+
+    with analysed.context.sessions() as session:
+        session.execute(
+            update(TreatmentPlan).where(TreatmentPlan.id == ids[0]).values(status="failed")
+        )
+        session.commit()
+    assert post(analysed, PLAN).status_code == 202  # one finished: room for one more
+    with analysed.context.sessions() as session:
+        unfinished = session.scalars(
+            select(TreatmentPlan.id).where(TreatmentPlan.status.in_(("queued", "running")))
+        ).all()
+    assert set(ids[1:]) <= set(unfinished)

@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import re
 
+from sqlalchemy import func, select, update
+
 from app.jobs.dispatcher import app_dispatcher
 from app.main import API_PREFIX
+from app.planning.models import TreatmentPlan
 from app.web.numbers import format_number
 from tests.service.simulations.conftest import SimulationClinic
 
@@ -100,3 +103,22 @@ def test_admins_have_no_plan_page(analysed):
     clinic = analysed.clinic
     page = clinic.client.get(f"/patients/{clinic.patient.id}/plan", headers=clinic.headers("admin"))
     assert page.status_code == 403
+
+
+def test_a_plan_beyond_the_users_quota_is_refused_on_the_page_and_stores_nothing(analysed):
+    clinic = analysed.clinic
+    quota = clinic.settings.simulations_per_user
+    for _ in range(quota):
+        assert page_post(analysed, FORM).status_code == 303
+    app_dispatcher(clinic.client.app).wait_idle()
+    with analysed.context.sessions() as session:  # as if none had finished yet
+        session.execute(update(TreatmentPlan).values(status="queued"))
+        session.commit()
+        before = session.scalar(select(func.count()).select_from(TreatmentPlan))
+
+    answer = page_post(analysed, FORM)
+    assert answer.status_code == 429
+    assert f"at most {quota} at a time" in answer.text
+    assert 'name="r1_pressures_mmhg" type="text"\n         value="60, 50"' in answer.text  # kept
+    with analysed.context.sessions() as session:
+        assert session.scalar(select(func.count()).select_from(TreatmentPlan)) == before
