@@ -363,12 +363,14 @@ def _fft_size(n: int) -> int:
 
 def median(values: np.ndarray) -> float:
     """The median of finite values, by partial sorting (np.median costs several times more
-    on the short arrays the fits see, many times per recording)."""
+    on the short arrays the fits see, many times per recording). About one position: the
+    lower middle of an even count is the largest value below the upper one (partial
+    sorting about two positions at once costs several times more than about one)."""
     half = values.size // 2
+    ordered = np.partition(values, half)
     if values.size % 2:
-        return float(np.partition(values, half)[half])
-    lower, upper = np.partition(values, (half - 1, half))[half - 1 : half + 1]
-    return 0.5 * float(lower + upper)
+        return float(ordered[half])
+    return 0.5 * (float(np.max(ordered[:half])) + float(ordered[half]))
 
 
 def robust_scale(residuals: np.ndarray) -> float:
@@ -490,8 +492,17 @@ def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.
     about the middle positions when the rows share a few lengths (the usual case: holds of
     one protocol), several times faster on long rows; a full sort of the rows otherwise,
     since partial sorting about many positions at once costs more."""
-    middle = np.unique(np.concatenate([(counts - 1) // 2, counts // 2]))
     padded = np.where(real, values, np.inf)
+    n = int(counts.max()) if counts.size else 0
+    if n >= 2 and counts.min() == n:
+        # One length (the usual case): partial sorting about the upper middle alone, the
+        # lower middle of an even count being the largest value below it.
+        half = n // 2
+        ordered = np.partition(padded, half, axis=1)
+        upper = ordered[:, half]
+        lower = upper if n % 2 else np.max(ordered[:, :half], axis=1)
+        return np.asarray(0.5 * (lower + upper))
+    middle = np.unique(np.concatenate([(counts - 1) // 2, counts // 2]))
     if middle.size <= PARTIAL_SORT_POSITIONS and counts.min() >= 1:
         ordered = np.partition(padded, middle, axis=1)
     else:
