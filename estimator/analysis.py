@@ -40,7 +40,7 @@ from estimator.errors import AnalysisError, GeometryError
 from estimator.flags import Flag, cycle_name, minutes_seconds
 from estimator.geometry import Geometry
 from estimator.recording import Recording
-from estimator.segments import longest_gap_s, quiet_spans
+from estimator.segments import longest_gaps_s, quiet_spans
 from estimator.split import (
     BASELINE_MARGIN_S,
     BASELINE_S,
@@ -282,7 +282,14 @@ def analyze(
         recording.t_s, recording.circumference_m, holds, bins=bins, correction=correction
     )
     report(0.9)
-    excluded = [_incomplete(hold, bins.t_s) for hold in holds]
+    # From each hold's baseline window to just past its release (a release lost in a gap
+    # is none).
+    gaps = longest_gaps_s(
+        bins.t_s,
+        np.array([h.t_inflate_s - BASELINE_S - BASELINE_MARGIN_S for h in holds]),
+        np.array([h.t_release_s + RELEASE_SEEN_S for h in holds]),
+    ).tolist()
+    excluded = [_incomplete(hold, gap) for hold, gap in zip(holds, gaps, strict=True)]
     analysed: list[tuple[Hold, HoldSplit]] = []
     left_out: list[ExcludedHold] = []
     for hold, split, cut in zip(holds, split_set.splits, excluded, strict=True):
@@ -339,9 +346,9 @@ def analyze(
     return result
 
 
-def _incomplete(hold: Hold, t: np.ndarray) -> Flag | None:
+def _incomplete(hold: Hold, gap_s: float) -> Flag | None:
     """Why the recording does not hold ``hold`` whole, if it does not: it starts loaded, is
-    never released, or a gap cuts it."""
+    never released, or a gap cuts it (``gap_s``, the longest in its span)."""
     name, i = cycle_name(hold.index, hold.pressure_mmhg), hold.index
     if hold.starts_loaded:
         return Flag(
@@ -359,16 +366,12 @@ def _incomplete(hold: Hold, t: np.ndarray) -> Flag | None:
             cycle=i,
             time_s=hold.t_release_s,
         )
-    # From its baseline window to just past the release (a release lost in a gap is none).
-    gap = longest_gap_s(
-        t, hold.t_inflate_s - BASELINE_S - BASELINE_MARGIN_S, hold.t_release_s + RELEASE_SEEN_S
-    )
-    if gap > GAP_LIMIT_S:
+    if gap_s > GAP_LIMIT_S:
         return Flag(
             "gap",
-            f"{name}: a {gap:.0f}-s gap in the recording cuts this hold; it gives no μ or k",
+            f"{name}: a {gap_s:.0f}-s gap in the recording cuts this hold; it gives no μ or k",
             cycle=i,
-            value=gap,
+            value=gap_s,
         )
     return None
 

@@ -22,9 +22,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from scipy.linalg.blas import daxpy, ddot
+from scipy.linalg.lapack import dpotrf, dpotrs
 from scipy.signal import lfilter
 
 HUBER_C = 1.345
@@ -546,6 +549,14 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int =
     variance = float(np.vdot(stacked, stacked) / n)
     best = (n * math.log(max(variance, 1e-300)) if lowest == 0 else math.inf, 0, variance)
     forward = np.ascontiguousarray(stacked.T)
+    if inside is None:
+        reflections, variances = _burg(forward, order, variance)
+        for k, after in enumerate(variances, start=1):
+            bic = n * math.log(max(after, 1e-300)) + k * math.log(n)
+            if k >= lowest and bic < best[0]:
+                best = (bic, k, after)
+        _, chosen, variance = best
+        return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
     # The updated backward errors go to a spare buffer, swapped in after each order, so that
     # the forward errors can be updated in place from the old ones (no copies).
     backward, spare = forward.copy(), np.empty_like(forward)
@@ -567,6 +578,33 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int =
             best = (bic, k, variance)
     _, chosen, variance = best
     return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
+
+
+def _burg(forward: np.ndarray, order: int, variance: float) -> tuple[list[float], list[float]]:
+    """Burg's reflection coefficients of orders 1..``order`` and the innovation variance
+    after each, for stretches of one length (``forward``: positions × stretches, C order,
+    overwritten). The same recursion as ``noise_model``'s, on flat views with BLAS updates
+    in place: no temporaries. (The denominator is summed at every order: carried from one
+    order to the next by Burg's identity it cancels to nothing on a noise-free curve.)"""
+    rows, width = forward.shape
+    fwd = forward.ravel()
+    bwd, spare = fwd.copy(), np.empty_like(fwd)
+    last = (rows - 1) * width
+    reflections, variances = [], []
+    for k in range(1, order + 1):
+        low = k * width
+        f, b = fwd[low:], bwd[low - width : last]  # b: the predecessor's backward error
+        energy = float(ddot(f, f) + ddot(b, b))
+        reflection = -2.0 * float(ddot(f, b)) / max(energy, 1e-300)
+        variance *= 1.0 - reflection**2
+        reflections.append(reflection)
+        variances.append(variance)
+        updated = spare[low:]
+        updated[:] = b
+        daxpy(f, updated, a=reflection)  # b + r f, from the forward errors before theirs
+        daxpy(b, f, a=reflection)  # f + r b, in place
+        bwd, spare = spare, bwd
+    return reflections, variances
 
 
 def _step_up(reflections: Sequence[float]) -> np.ndarray:
@@ -597,18 +635,25 @@ def _levinson(gamma: np.ndarray) -> tuple[np.ndarray, float] | None:
     """The AR(p) polynomial a and innovation variance σ² whose autocovariances are γ(0..p):
     the Yule–Walker equations Γ a = σ² e₀ with Γ = toeplitz(γ), a₀ = 1; None when they are
     no stationary process's. Γ is positive definite exactly when every Levinson–Durbin
-    reflection lies inside (−1, 1): one Cholesky factorisation and one solve of the small
-    system replace that recursion's Python loop (the same numbers to round-off)."""
+    reflection lies inside (−1, 1): one Cholesky factorisation (which fails otherwise)
+    and one solve with it replace that recursion's Python loop (the same numbers to
+    round-off), by LAPACK directly: the small system costs less than the wrappers."""
     if not gamma[0] > 0:
         return None
-    lags = np.arange(gamma.size)
-    matrix = gamma[np.abs(lags[:, None] - lags[None, :])]
-    try:
-        np.linalg.cholesky(matrix)
-    except np.linalg.LinAlgError:
+    factor, failed = dpotrf(gamma[_toeplitz_index(gamma.size)], lower=1, clean=0)
+    if failed:
         return None
-    first = np.linalg.solve(matrix, np.eye(gamma.size, 1)[:, 0])  # Γ⁻¹ e₀ = a / σ²
+    first, _ = dpotrs(factor, np.eye(gamma.size, 1)[:, 0], lower=1)  # Γ⁻¹ e₀ = a / σ²
     return first / first[0], 1.0 / float(first[0])
+
+
+@lru_cache(maxsize=64)
+def _toeplitz_index(size: int) -> np.ndarray:
+    """|i − j| for a size × size Toeplitz matrix (read-only: shared between calls)."""
+    lags = np.arange(size)
+    index: np.ndarray = np.abs(lags[:, None] - lags[None, :])
+    index.setflags(write=False)
+    return index
 
 
 def _irls(

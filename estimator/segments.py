@@ -9,6 +9,7 @@ circumference moves fast by itself. A gap in the recording ends a stretch.
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -58,25 +59,37 @@ def quiet_spans(t: np.ndarray, holds: Sequence[Hold]) -> list[Span]:
         previous_end, previous = hold.t_release_s + PAUSE_SETTLE_S, hold.index
     if not ordered or not ordered[-1].truncated:
         windows.append((previous_end, float(t[-1]) + 1.0, "unloaded", previous))
-    gaps = np.flatnonzero(np.diff(t) > GAP_S) + 1  # first bin after each gap
+    gaps = (np.flatnonzero(np.diff(t) > GAP_S) + 1).tolist()  # first bin after each gap
+    bounds = np.searchsorted(t, [(low, high) for low, high, _, _ in windows]).tolist()
+    times = t.tolist()  # plain floats: a few lookups per window
     spans = []
-    for low, high, kind, cycle in windows:
-        start, stop = (int(i) for i in np.searchsorted(t, [low, high]))
-        inner = gaps[(gaps > start) & (gaps < stop)]
-        for a, b in zip([start, *inner.tolist()], [*inner.tolist(), stop], strict=True):
-            if b - a >= 3 and t[b - 1] - t[a] >= MIN_SPAN_S:
+    for (start, stop), (_, _, kind, cycle) in zip(bounds, windows, strict=True):
+        inner = gaps[bisect_right(gaps, start) : bisect_left(gaps, stop)]
+        for a, b in zip([start, *inner], [*inner, stop], strict=True):
+            if b - a >= 3 and times[b - 1] - times[a] >= MIN_SPAN_S:
                 spans.append(Span(a, b, kind, cycle))
     return spans
 
 
-def longest_gap_s(t: np.ndarray, low_s: float, high_s: float) -> float:
-    """The longest interval without a bin that overlaps [low_s, high_s], whole (a recording
-    that starts or ends inside it counts from or to its end)."""
-    start, stop = np.searchsorted(t, [low_s, high_s])
-    around = t[max(int(start) - 1, 0) : int(stop) + 1]
-    if around.size < 2:
-        return max(0.0, high_s - low_s)
-    steps = np.diff(around)
-    overlapping = (around[1:] > low_s) & (around[:-1] < high_s)
-    edges = [max(around[0] - low_s, 0.0), max(high_s - around[-1], 0.0)]
-    return float(max(np.max(steps[overlapping], initial=0.0), *edges))
+def longest_gaps_s(t: np.ndarray, low_s: np.ndarray, high_s: np.ndarray) -> np.ndarray:
+    """For each interval [low_s, high_s]: the longest interval without a bin that overlaps
+    it, whole (a recording that starts or ends inside it counts from or to its end). All
+    intervals at once, as one padded gather of the steps between bins."""
+    low, high = np.asarray(low_s, dtype=float), np.asarray(high_s, dtype=float)
+    start, stop = np.searchsorted(t, low), np.searchsorted(t, high)
+    # The bins from the last one before each interval to the first one after it.
+    first, end = np.maximum(start - 1, 0), np.minimum(stop + 1, t.size)
+    counts = np.maximum(end - first - 1, 0)  # steps between those bins
+    if t.size < 2:
+        return np.asarray(np.maximum(0.0, high - low))
+    index = first[:, None] + np.arange(max(int(counts.max(initial=0)), 1))
+    real = index < (first + counts)[:, None]
+    index = np.minimum(index, t.size - 2)
+    before, after = t[index], t[index + 1]
+    overlapping = real & (after > low[:, None]) & (before < high[:, None])
+    inner = np.max(np.where(overlapping, after - before, 0.0), axis=1)
+    edges = np.maximum(
+        np.maximum(t[np.minimum(first, t.size - 1)] - low, 0.0),
+        np.maximum(high - t[np.maximum(end - 1, 0)], 0.0),
+    )
+    return np.asarray(np.where(counts >= 1, np.maximum(inner, edges), np.maximum(0.0, high - low)))
