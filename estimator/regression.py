@@ -43,7 +43,6 @@ POINTS_PER_AR_TERM = 5
 IMPULSE_FACTOR = 4  # impulse response length, in multiples of the longest series
 RESTORE_ITERATIONS = 30
 RESTORE_TOLERANCE = 1e-3  # of γ(0): far below what the noise model itself can resolve
-PARTIAL_SORT_POSITIONS = 4  # row medians: partial sorting pays up to this many positions
 
 
 @dataclass(frozen=True)
@@ -491,25 +490,29 @@ def row_robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarra
 
 
 def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """The median of each row's real values (padding sorts last, as +inf). Partial sorting
-    about the middle positions when the rows share a few lengths (the usual case: holds of
-    one protocol), several times faster on long rows; a full sort of the rows otherwise,
-    since partial sorting about many positions at once costs more."""
+    """The median of each row's real values (padding sorts last, as +inf), by partial
+    sorting about the upper middle alone, the lower middle of an even count being the
+    largest value below it (partial sorting about two positions at once costs several
+    times more). Rows of one length (the usual case: holds of one protocol) all at once;
+    rows of several lengths (a few dozen at most: holds, quiet stretches) each about its
+    own; a full sort where a row has no real value."""
     padded = np.where(real, values, np.inf)
     n = int(counts.max()) if counts.size else 0
-    if n >= 2 and counts.min() == n:
-        # One length (the usual case): partial sorting about the upper middle alone, the
-        # lower middle of an even count being the largest value below it.
+    if n >= 1 and counts.min() == n:
         half = n // 2
         ordered = np.partition(padded, half, axis=1)
         upper = ordered[:, half]
         lower = upper if n % 2 else np.max(ordered[:, :half], axis=1)
         return np.asarray(0.5 * (lower + upper))
-    middle = np.unique(np.concatenate([(counts - 1) // 2, counts // 2]))
-    if middle.size <= PARTIAL_SORT_POSITIONS and counts.min() >= 1:
-        ordered = np.partition(padded, middle, axis=1)
-    else:
-        ordered = np.sort(padded, axis=1)
+    if counts.size and counts.min() >= 1:
+        medians = np.empty(counts.size)
+        for i, count in enumerate(counts.tolist()):
+            half = count // 2
+            row = np.partition(padded[i], half)
+            middle = float(row[half])
+            medians[i] = 0.5 * ((middle if count % 2 else float(np.max(row[:half]))) + middle)
+        return medians
+    ordered = np.sort(padded, axis=1)
     rows = np.arange(counts.size)
     return np.asarray(0.5 * (ordered[rows, (counts - 1) // 2] + ordered[rows, counts // 2]))
 
@@ -619,8 +622,30 @@ def _step_up(reflections: Sequence[float]) -> np.ndarray:
 
 
 def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel:
-    """γ(0..count−1) of the AR process A(z) x = ε with Var ε = ``variance``:
-    γ(l) = σ² Σ_j h_j h_{j+l} over the impulse response h of 1/A(z), long enough to decay."""
+    """γ(0..count−1) of the AR(p) process A(z) x = ε with Var ε = ``variance``: γ(0..p)
+    from the Yule–Walker equations read the other way, Σ_j a_j γ(|k − j|) = σ² δ_k0 for
+    k = 0..p (a linear system in γ), then the AR recursion for the later lags
+    (``_extended``). Exact, where summing the impulse response of 1/A(z) truncates it."""
+    p = polynomial.size - 1
+    if p == 0:
+        return NoiseModel(np.eye(1, count).ravel() * variance, variance, 0)
+    rows, lags = _yule_walker_index(p + 1)
+    matrix = np.bincount(rows, weights=polynomial[lags], minlength=(p + 1) ** 2)
+    try:
+        head = np.linalg.solve(matrix.reshape(p + 1, p + 1), np.eye(p + 1, 1)[:, 0] * variance)
+    except np.linalg.LinAlgError:
+        head = np.zeros(0)
+    if head.size and head[0] > 0 and np.all(np.isfinite(head)):
+        return _extended(polynomial, variance, head, count)
+    # A polynomial on the edge of stationarity (a reflection of ±1: a noise-free sinusoid,
+    # say) has no autocovariance: the impulse response, cut where it is long enough,
+    # stands for it.
+    return _impulse_model(polynomial, variance, count)
+
+
+def _impulse_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel:
+    """γ(l) = σ² Σ_j h_j h_{j+l} over the impulse response h of 1/A(z), cut at
+    IMPULSE_FACTOR times the lags kept."""
     length = IMPULSE_FACTOR * (count + 1)
     impulse = lfilter([1.0], polynomial, np.eye(1, length).ravel())
     # Room for the lags kept, not for all of the impulse's own: the circular correlation
@@ -629,6 +654,17 @@ def _ar_model(polynomial: np.ndarray, variance: float, count: int) -> NoiseModel
     spectrum = np.fft.rfft(impulse, size)
     gamma = variance * np.fft.irfft(np.abs(spectrum) ** 2, size)[:count]
     return NoiseModel(gamma, variance, polynomial.size - 1)
+
+
+@lru_cache(maxsize=64)
+def _yule_walker_index(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where a_j goes in the matrix of ``_ar_model``'s system (flat index of row k, column
+    |k − j|) and which j it is, for every (k, j)."""
+    k, j = np.indices((size, size))
+    flat, which = k * size + np.abs(k - j), j
+    flat.setflags(write=False)
+    which.setflags(write=False)
+    return flat.ravel(), which.ravel()
 
 
 def _levinson(gamma: np.ndarray) -> tuple[np.ndarray, float] | None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.linalg import toeplitz
 from scipy.ndimage import median_filter
@@ -12,6 +12,8 @@ from scipy.signal import lfilter
 from scipy.signal.windows import tukey
 
 from estimator.regression import (
+    _ar_model,
+    _step_up,
     line_absorption,
     noise_model,
     restore_absorbed,
@@ -153,3 +155,31 @@ def test_running_medians_are_the_nearest_mode_median_filter(seed, rows, n, half,
     expected = median_filter(values, size=(1, size), mode="nearest")
     assert np.array_equal(running_medians(values, size), expected)
     assert np.array_equal(running_medians(values[0], size), expected[0])
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.floats(-0.9, 0.9), min_size=0, max_size=12),
+    st.floats(1e-6, 10.0),
+    st.integers(2, 300),
+)
+def test_the_ar_autocovariance_is_the_impulse_responses_sum(reflections, variance, count):
+    """γ(l) from the Yule–Walker equations read the other way equals σ² Σ_j h_j h_{j+l}
+    summed over the impulse response h of 1/A(z) (poles inside radius 0.99: it decays
+    well within the reference's length)."""
+    polynomial = _step_up(reflections)
+    # Poles well inside the unit circle, so that the reference's sum converges in its length.
+    assume(polynomial.size == 1 or np.max(np.abs(np.roots(polynomial))) < 0.99)
+    exact = _ar_model(polynomial, variance, count).autocovariance
+    impulse = lfilter([1.0], polynomial, np.eye(1, 20000).ravel())
+    summed = variance * np.array(
+        [impulse[: impulse.size - lag] @ impulse[lag:] for lag in range(count)]
+    )
+    assert exact.shape == (count,)
+    np.testing.assert_allclose(exact, summed, rtol=1e-8, atol=1e-10 * summed[0])
+
+
+def test_a_polynomial_on_the_edge_of_stationarity_still_gets_an_autocovariance():
+    polynomial = _step_up([0.5, 1.0])  # a reflection of 1: a noise-free oscillation
+    gamma = _ar_model(polynomial, 1.0, 50).autocovariance
+    assert gamma.shape == (50,) and np.all(np.isfinite(gamma)) and gamma[0] > 0
