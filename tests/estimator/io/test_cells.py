@@ -1,4 +1,4 @@
-"""The cells come back as one ``pandas.read_csv`` pass with the missing marks would give."""
+"""The cells come back as one ``pandas.read_csv`` pass with the missing marks gives them."""
 
 from __future__ import annotations
 
