@@ -7,7 +7,7 @@ and prints the ratio of the medians (target ≤ 1.5). The peak memory of (b) is
 measured separately with tracemalloc (Python and numpy allocations, not the
 interpreter itself) and compared with the file size (target below 10×).
 
-Run:  .venv/bin/python -m benchmarks.estimator [--repeats 5]
+Run:  .venv/bin/python -m benchmarks.estimator [--repeats 11]
 """
 
 from __future__ import annotations
@@ -67,7 +67,8 @@ def peak_bytes(action, path: str) -> int:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
+    # A median of 11: on a shared virtual machine a median of 5 moved the ratio by ±0.1.
+    parser.add_argument("--repeats", type=int, default=11)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as directory:
         path = os.path.join(directory, "hour.csv")

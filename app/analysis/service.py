@@ -21,13 +21,13 @@ from app.analysis.models import AnalysisRun
 from app.analysis.result import StoredAnalysis
 from app.audit.service import record_event
 from app.core.errors import NotFoundError
+from app.identity.deps import ensure_role_holder
 from app.identity.models import User
 from app.jobs.lifecycle import RunLifecycle
 from app.recordings import service as recordings
 from app.recordings.models import Recording
 from app.recordings.parameters import AnalysisParameters, typed_changes
 from app.visits.models import Visit
-from app.visits.service import get_visit
 
 LIFECYCLE = RunLifecycle(AnalysisRun, "analysis")
 
@@ -51,14 +51,17 @@ def run_parameters(run: AnalysisRun) -> AnalysisParameters:
 def get_run(*, session: Session, run_id: int, user: User) -> tuple[AnalysisRun, Visit]:
     """The run and its visit, when the user may see the patient it belongs to (404
     otherwise); not audited."""
+    # The visit in the same query: a run's status is polled every second while it runs.
     row = session.execute(
-        select(AnalysisRun, Recording.visit_id)
+        select(AnalysisRun, Visit)
         .join(Recording, Recording.id == AnalysisRun.recording_id)
+        .join(Visit, Visit.id == Recording.visit_id)
         .where(AnalysisRun.id == run_id)
     ).first()
     if row is None:
         raise NotFoundError(f"analysis run {run_id} not found")
-    return row.AnalysisRun, get_visit(session=session, visit_id=row.visit_id, user=user)
+    ensure_role_holder(user)
+    return row.AnalysisRun, row.Visit
 
 
 def view_run(*, session: Session, run_id: int, user: User) -> AnalysisRun:
