@@ -364,15 +364,9 @@ def _fft_size(n: int) -> int:
 
 
 def median(values: np.ndarray) -> float:
-    """The median of finite values, by partial sorting (np.median costs several times more
-    on the short arrays the fits see, many times per recording). About one position: the
-    lower middle of an even count is the largest value below the upper one (partial
-    sorting about two positions at once costs several times more than about one)."""
-    half = values.size // 2
-    ordered = np.partition(values, half)
-    if values.size % 2:
-        return float(ordered[half])
-    return 0.5 * (float(np.max(ordered[:half])) + float(ordered[half]))
+    """The median of finite values, by partial sorting (``_lowest_medians``: np.median costs
+    several times more on the short arrays the fits see, many times per recording)."""
+    return float(_lowest_medians(values[None, :], values.size)[0])
 
 
 def robust_scale(residuals: np.ndarray) -> float:
@@ -491,30 +485,34 @@ def row_robust_scales(residuals: np.ndarray, real: np.ndarray, counts: np.ndarra
 
 def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """The median of each row's real values (padding sorts last, as +inf), by partial
-    sorting about the upper middle alone, the lower middle of an even count being the
-    largest value below it (partial sorting about two positions at once costs several
-    times more). Rows of one length (the usual case: holds of one protocol) all at once;
-    rows of several lengths (a few dozen at most: holds, quiet stretches) each about its
-    own; a full sort where a row has no real value."""
+    sorting (``_lowest_medians``): rows of one length (the usual case: holds of one
+    protocol) all at once, rows of several lengths (a few dozen at most: holds, quiet
+    stretches) each on its own; a full sort where a row has no real value."""
     padded = np.where(real, values, np.inf)
     n = int(counts.max()) if counts.size else 0
     if n >= 1 and counts.min() == n:
-        half = n // 2
-        ordered = np.partition(padded, half, axis=1)
-        upper = ordered[:, half]
-        lower = upper if n % 2 else np.max(ordered[:, :half], axis=1)
-        return np.asarray(0.5 * (lower + upper))
+        return _lowest_medians(padded, n)
     if counts.size and counts.min() >= 1:
-        medians = np.empty(counts.size)
-        for i, count in enumerate(counts.tolist()):
-            half = count // 2
-            row = np.partition(padded[i], half)
-            middle = float(row[half])
-            medians[i] = 0.5 * ((middle if count % 2 else float(np.max(row[:half]))) + middle)
-        return medians
+        return np.array(
+            [
+                _lowest_medians(padded[i : i + 1], count)[0]
+                for i, count in enumerate(counts.tolist())
+            ]
+        )
     ordered = np.sort(padded, axis=1)
     rows = np.arange(counts.size)
     return np.asarray(0.5 * (ordered[rows, (counts - 1) // 2] + ordered[rows, counts // 2]))
+
+
+def _lowest_medians(rows: np.ndarray, count: int) -> np.ndarray:
+    """The median of the ``count`` lowest values of each row, by partial sorting about the
+    upper middle alone: the lower middle of an even count is the largest value below it
+    (numpy's partial sort about two positions at once costs several times more)."""
+    half = count // 2
+    ordered = np.partition(rows, half, axis=1)
+    upper = ordered[:, half]
+    lower = upper if count % 2 else np.max(ordered[:, :half], axis=1)
+    return np.asarray(0.5 * (lower + upper))
 
 
 def running_medians(values: np.ndarray, size: int) -> np.ndarray:
@@ -554,33 +552,39 @@ def noise_model(segments: Sequence[np.ndarray], max_order: int, min_order: int =
     forward = np.ascontiguousarray(stacked.T)
     if inside is None:
         reflections, variances = _burg(forward, order, variance)
-        for k, after in enumerate(variances, start=1):
-            bic = n * math.log(max(after, 1e-300)) + k * math.log(n)
-            if k >= lowest and bic < best[0]:
-                best = (bic, k, after)
-        _, chosen, variance = best
-        return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
+    else:
+        reflections, variances = _padded_burg(forward, inside, order, variance)
+    for k, after in enumerate(variances, start=1):
+        bic = n * math.log(max(after, 1e-300)) + k * math.log(n)
+        if k >= lowest and bic < best[0]:
+            best = (bic, k, after)
+    _, chosen, variance = best
+    return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
+
+
+def _padded_burg(
+    forward: np.ndarray, inside: np.ndarray, order: int, variance: float
+) -> tuple[list[float], list[float]]:
+    """``_burg`` for stretches of several lengths, zero-padded at the end (``inside``: 1 on
+    real points, 0 on padding): the padding's forward errors are kept zero, and its
+    predecessors are left out of the backward sum."""
     # The updated backward errors go to a spare buffer, swapped in after each order, so that
     # the forward errors can be updated in place from the old ones (no copies).
     backward, spare = forward.copy(), np.empty_like(forward)
-    reflections = []
+    reflections, variances = [], []
     for k in range(1, order + 1):
         f, b = forward[k:], backward[k - 1 : -1]  # b: the predecessor's backward error
-        energy = np.vdot(f, f) + np.vdot(b if inside is None else b * inside[k:], b)
+        energy = np.vdot(f, f) + np.vdot(b * inside[k:], b)
         reflection = -2 * float(np.vdot(f, b)) / max(float(energy), 1e-300)
-        reflections.append(reflection)
         variance *= 1 - reflection**2
+        reflections.append(reflection)
+        variances.append(variance)
         np.multiply(f, reflection, out=spare[k:])
         spare[k:] += b
         f += reflection * b
-        if inside is not None:
-            f *= inside[k:]
+        f *= inside[k:]
         backward, spare = spare, backward
-        bic = n * math.log(max(variance, 1e-300)) + k * math.log(n)
-        if k >= lowest and bic < best[0]:
-            best = (bic, k, variance)
-    _, chosen, variance = best
-    return _ar_model(_step_up(reflections[:chosen]), variance, int(counts.max()))
+    return reflections, variances
 
 
 def _burg(forward: np.ndarray, order: int, variance: float) -> tuple[list[float], list[float]]:

@@ -76,12 +76,12 @@ def longest_gaps_s(t: np.ndarray, low_s: np.ndarray, high_s: np.ndarray) -> np.n
     it, whole (a recording that starts or ends inside it counts from or to its end). All
     intervals at once, as one padded gather of the steps between bins."""
     low, high = np.asarray(low_s, dtype=float), np.asarray(high_s, dtype=float)
+    if t.size < 2:
+        return np.asarray(np.maximum(0.0, high - low))
     start, stop = np.searchsorted(t, low), np.searchsorted(t, high)
     # The bins from the last one before each interval to the first one after it.
     first, end = np.maximum(start - 1, 0), np.minimum(stop + 1, t.size)
     counts = np.maximum(end - first - 1, 0)  # steps between those bins
-    if t.size < 2:
-        return np.asarray(np.maximum(0.0, high - low))
     index = first[:, None] + np.arange(max(int(counts.max(initial=0)), 1))
     real = index < (first + counts)[:, None]
     index = np.minimum(index, t.size - 2)
