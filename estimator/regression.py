@@ -364,9 +364,19 @@ def _fft_size(n: int) -> int:
 
 
 def median(values: np.ndarray) -> float:
-    """The median of finite values, by partial sorting (``_lowest_medians``: np.median costs
+    """The median of finite values, by partial sorting (``_lowest_median``: np.median costs
     several times more on the short arrays the fits see, many times per recording)."""
-    return float(_lowest_medians(values[None, :], values.size)[0])
+    return _lowest_median(values, values.size)
+
+
+def _lowest_median(values: np.ndarray, count: int) -> float:
+    """The median of the ``count`` lowest of ``values`` (1-d): ``_lowest_medians`` of one
+    row, without the cost of the row form (twice this on short arrays)."""
+    half = count // 2
+    ordered = np.partition(values, half)
+    if count % 2:
+        return float(ordered[half])
+    return 0.5 * (float(np.max(ordered[:half])) + float(ordered[half]))
 
 
 def robust_scale(residuals: np.ndarray) -> float:
@@ -494,10 +504,7 @@ def row_medians(values: np.ndarray, real: np.ndarray, counts: np.ndarray) -> np.
         return _lowest_medians(padded, n)
     if counts.size and counts.min() >= 1:
         return np.array(
-            [
-                _lowest_medians(padded[i : i + 1], count)[0]
-                for i, count in enumerate(counts.tolist())
-            ]
+            [_lowest_median(row, count) for row, count in zip(padded, counts.tolist(), strict=True)]
         )
     ordered = np.sort(padded, axis=1)
     rows = np.arange(counts.size)
