@@ -8,7 +8,7 @@ from __future__ import annotations
 import copy
 
 import pytest
-from sqlalchemy import select, update
+from sqlalchemy import select
 
 from app.audit.models import AuditEvent
 from app.jobs.dispatcher import app_dispatcher
@@ -116,11 +116,7 @@ def test_plans_and_simulations_share_one_quota_of_the_simulation_workers(analyse
     assert [a.status_code for a in accepted] == [202] * quota, accepted[0].text
     ids = [a.json()["id"] for a in accepted]
     app_dispatcher(clinic.client.app).wait_idle()
-    with analysed.context.sessions() as session:  # as if none had finished yet
-        session.execute(
-            update(TreatmentPlan).where(TreatmentPlan.id.in_(ids)).values(status="queued")
-        )
-        session.commit()
+    analysed.set_status(TreatmentPlan, ids, "queued")  # as if none had finished yet
 
     refused = post(analysed, PLAN)
     assert refused.status_code == 429, refused.text
@@ -133,11 +129,7 @@ def test_plans_and_simulations_share_one_quota_of_the_simulation_workers(analyse
     assert simulation.status_code == 429, simulation.text  # no way around it by simulating
     assert post(analysed, PLAN, role="therapist").status_code == 202  # another user's quota
 
-    with analysed.context.sessions() as session:
-        session.execute(
-            update(TreatmentPlan).where(TreatmentPlan.id == ids[0]).values(status="failed")
-        )
-        session.commit()
+    analysed.set_status(TreatmentPlan, ids[:1], "failed")
     assert post(analysed, PLAN).status_code == 202  # one finished: room for one more
     with analysed.context.sessions() as session:
         unfinished = session.scalars(

@@ -12,11 +12,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import pytest
+from sqlalchemy import update
 
 from app.analysis.models import AnalysisRun
 from app.core.db import session_factory
 from app.jobs.dispatcher import app_dispatcher
 from app.jobs.kind import JobContext
+from app.planning.models import TreatmentPlan
 from app.simulations import service as simulations
 from app.simulations.models import SimulationKind, SimulationRun
 from app.simulations.parameters import SimulationParameters
@@ -52,6 +54,15 @@ class SimulationClinic:
                 user=None,
             )
             return row.id
+
+    def set_status(
+        self, model: type[SimulationRun | TreatmentPlan], ids: list[int], status: str
+    ) -> None:
+        """Write ``status`` on the job rows ``ids`` of ``model`` directly (a quota test's
+        "as if none had finished yet")."""
+        with self.context.sessions() as session:
+            session.execute(update(model).where(model.id.in_(ids)).values(status=status))
+            session.commit()
 
     def simulation(self, simulation_id: int) -> SimulationRun:
         with self.context.sessions() as session:

@@ -99,20 +99,12 @@ def test_a_user_gets_429_beyond_their_quota_of_unfinished_simulations(
     accepted = [post(analysed, CHECK) for _ in range(quota)]
     assert [answer.status_code for answer in accepted] == [202] * quota, accepted[0].text
     ids = [answer.json()["id"] for answer in accepted]
-    with analysed.context.sessions() as session:  # as if none had finished yet
-        session.execute(
-            update(SimulationRun).where(SimulationRun.id.in_(ids)).values(status="queued")
-        )
-        session.commit()
+    analysed.set_status(SimulationRun, ids, "queued")  # as if none had finished yet
 
     refused = post(analysed, CHECK)
     assert refused.status_code == 429, refused.text
     assert f"at most {quota} at a time" in refused.json()["detail"]
     assert post(analysed, CHECK, role="admin").status_code != 429  # another user's quota
 
-    with analysed.context.sessions() as session:
-        session.execute(
-            update(SimulationRun).where(SimulationRun.id == ids[0]).values(status="failed")
-        )
-        session.commit()
+    analysed.set_status(SimulationRun, ids[:1], "failed")
     assert post(analysed, CHECK).status_code == 202  # one finished: room for one more
